@@ -1,0 +1,57 @@
+cmake_minimum_required(VERSION 3.20)
+project(topomatch VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+option(TOPOMATCH_TESTS "Build the tests" ON)
+
+# TBB must be found before OpenVDB (its Find module defines TBB targets otherwise).
+find_package(TBB CONFIG REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenMesh REQUIRED)
+find_package(CLI11 QUIET CONFIG)
+find_package(nlohmann_json 3 REQUIRED)
+# Debian ships OpenVDB's Find module, not a config file.
+find_path(OPENVDB_FINDMODULE_DIR FindOpenVDB.cmake
+          PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB
+                /usr/lib/cmake/OpenVDB /usr/local/lib/cmake/OpenVDB /usr/share/cmake/OpenVDB)
+if(OPENVDB_FINDMODULE_DIR)
+  list(APPEND CMAKE_MODULE_PATH ${OPENVDB_FINDMODULE_DIR})
+endif()
+find_package(OpenVDB REQUIRED)
+
+set(TM_WARNINGS -Wall -Wextra -Wno-maybe-uninitialized)
+
+add_library(topomatch STATIC
+  src/mesh.cpp
+  src/io.cpp
+  src/voxelize.cpp
+  src/field.cpp
+  src/levels.cpp
+  src/shapes.cpp
+  src/progress.cpp)
+target_include_directories(topomatch PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(topomatch PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen
+                      PRIVATE OpenMeshCore)
+target_compile_options(topomatch PRIVATE ${TM_WARNINGS})
+
+add_executable(topomatch_cli src/cli/main.cpp src/cli/report.cpp)
+set_target_properties(topomatch_cli PROPERTIES OUTPUT_NAME topomatch)
+target_link_libraries(topomatch_cli PRIVATE topomatch nlohmann_json::nlohmann_json)
+if(TARGET CLI11::CLI11)
+  target_link_libraries(topomatch_cli PRIVATE CLI11::CLI11)
+endif()
+target_compile_options(topomatch_cli PRIVATE ${TM_WARNINGS})
+install(TARGETS topomatch_cli RUNTIME DESTINATION bin)
+
+add_executable(make_shapes tools/make_shapes.cpp)
+target_link_libraries(make_shapes PRIVATE topomatch)
+
+if(TOPOMATCH_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

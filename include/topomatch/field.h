@@ -1,0 +1,60 @@
+// topomatch/field.h — the curvature-sensitive distance field v (DESIGN §2), deflation or inflation.
+//
+// solveField() solves  -Δv + v/ρ² = 1/ρ²  with v = 0 on the surface, on the voxels of one side
+// of a Voxelization: the interior (Side::Inner, deflation) or the exterior inside the shape's
+// bounding box grown by `padding` × its largest extent (Side::Outer, inflation, zero-flux
+// Neumann on the box). The 7-point stencil is assembled once on a flat index of the active
+// voxels; neighbours across the surface carry the Dirichlet condition at the sub-voxel crossing
+// θ = φ_i/(φ_i − φ_j) read from the level set (ghost-fluid, symmetric). The SPD system is solved
+// by conjugate gradients with a Jacobi preconditioner, parallel with TBB and deterministic for
+// any thread count (reductions go through fixed-size blocks summed in order).
+//
+//   topomatch::Field f = topomatch::solveField(vox, {topomatch::Side::Inner});
+//   // f.density: v on the domain voxels (fog volume), f.vmax, f.iterations, f.residual
+#pragma once
+
+#include "topomatch/voxelize.h"
+
+#include <functional>
+#include <string>
+
+namespace topomatch {
+
+enum class Side { Inner, Outer };
+
+const char* sideName(Side side);
+/// "inner"/"outer" → Side; throws InputError otherwise.
+Side parseSide(const std::string& name);
+
+struct FieldOptions {
+    Side side = Side::Inner;
+    double padding = 0.5;        ///< outer side: box margin as a fraction of the largest extent
+    double tolerance = 1e-6;     ///< relative residual |b - Av| / |b|
+    int max_iterations = 20000;
+    /// Called now and then with (iteration, relative residual); may be empty.
+    std::function<void(int, double)> on_iteration;
+};
+
+struct Field {
+    Side side = Side::Inner;
+    double voxel_size = 0.0;
+    double rho = 0.0;
+    double vmax = 0.0;
+    std::size_t active_voxels = 0;  ///< unknowns of the solve (voxels of the domain)
+    int iterations = 0;
+    double residual = 0.0;          ///< final relative residual
+    openvdb::FloatGrid::Ptr sdf;    ///< the level set of the input (shared with the Voxelization)
+    openvdb::FloatGrid::Ptr density;///< v on the domain voxels, background 0, GRID_FOG_VOLUME
+};
+
+/// Solves the field on one side of the voxelized shape.
+Field solveField(const Voxelization& vox, const FieldOptions& options = {});
+
+/// Writes FIELD.vdb: grids `sdf` (level set) and `density` (v, fog volume), with metadata
+/// rho, vmax, side, voxel_size (on the file and on the density grid). Atomic.
+void writeField(const std::string& path, const Field& field);
+
+/// Reads a file written by writeField; throws InputError naming the file and the problem.
+Field readField(const std::string& path);
+
+} // namespace topomatch

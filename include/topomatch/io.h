@@ -1,0 +1,47 @@
+// topomatch/io.h — reading and writing meshes, and the atomic-write rule every output follows.
+//
+// readMesh() reads OFF, OBJ, PLY (ASCII and binary) and STL through OpenMesh's parsers into a
+// Mesh, keeping vertex order and every face (non-manifold ones too); polygons are fanned into
+// triangles. It checks what it read (faces present, indices in range, finite coordinates) and
+// throws InputError("FILE: problem") otherwise. writeMesh() picks the format from the
+// extension (.obj, .ply = binary little-endian, .off), optionally with per-vertex RGB colours.
+// Every writer goes through AtomicFile: data goes to a temporary name beside the target and is
+// renamed over it only when complete, so a failed run never leaves a partial output.
+//
+//   topomatch::Mesh m = topomatch::readMesh("in.ply");
+//   topomatch::writeMesh("out.obj", m);
+#pragma once
+
+#include "topomatch/mesh.h"
+
+#include <cstdint>
+#include <functional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace topomatch {
+
+/// Bad input or usage: the message names the file and the problem; the CLI exits 2.
+struct InputError : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+/// Reads a mesh; throws InputError on anything it cannot use.
+Mesh readMesh(const std::string& path);
+
+/// Writes OBJ, PLY (binary) or OFF by extension; colours (one RGB per vertex) go to PLY/OFF.
+void writeMesh(const std::string& path, const Mesh& mesh,
+               const std::vector<std::array<std::uint8_t, 3>>& colors = {});
+
+/// Writes a file atomically: `fill` writes into the temporary path given to it; on success the
+/// temporary is renamed to `path`, on any exception it is removed and the exception rethrown.
+void writeAtomically(const std::string& path, const std::function<void(const std::string& tmp)>& fill);
+
+/// Writes text atomically.
+void writeTextFile(const std::string& path, const std::string& text);
+
+/// Throws InputError unless the directory that will hold `path` exists.
+void requireParentDirectory(const std::string& path);
+
+} // namespace topomatch

@@ -1,0 +1,50 @@
+// topomatch/voxelize.h — mesh → sparse signed distance grid (the first pipeline stage).
+//
+// voxelize() turns a triangle mesh into an OpenVDB FloatGrid level set `sdf` (GRID_LEVEL_SET,
+// world units, negative inside): true distances over the whole interior, a narrow band of
+// `exterior_band` voxels outside. Open meshes (scans, TOPKIDS) are closed first by capping every
+// boundary loop, so the inside is found by OpenVDB's flood fill without leaking through holes;
+// self-intersecting closed meshes give the union of their volumes. It also measures the
+// maximal radius rho (the largest distance from an interior point to the surface), which the
+// field of both sides uses.
+//
+// The voxel size is either given or chosen so that the interior holds about `target_voxels`
+// voxels (h = cbrt(volume / N)).
+//
+//   topomatch::VoxelizeOptions opt; opt.target_voxels = 500000;
+//   topomatch::Voxelization vox = topomatch::voxelize(mesh, opt);
+//   double rho = vox.rho;
+#pragma once
+
+#include "topomatch/mesh.h"
+
+#include <openvdb/openvdb.h>
+
+#include <cstddef>
+
+namespace topomatch {
+
+struct VoxelizeOptions {
+    double voxel_size = 0.0;            ///< world units; 0 = derive from target_voxels
+    std::size_t target_voxels = 500000; ///< interior voxels wanted when voxel_size is 0
+    int exterior_band = 3;              ///< voxels of distance kept outside the surface
+    bool cap_holes = true;              ///< close boundary loops before voxelizing
+};
+
+struct Voxelization {
+    openvdb::FloatGrid::Ptr sdf;        ///< level set, interior filled with true distances
+    double voxel_size = 0.0;
+    std::size_t interior_voxels = 0;    ///< voxels with sdf < 0
+    double rho = 0.0;                   ///< maximal radius: -min(sdf)
+    double mesh_volume = 0.0;           ///< |signed volume| of the (capped) mesh
+    std::size_t capped_holes = 0;       ///< boundary loops closed before voxelizing
+};
+
+/// Voxel size giving about `target` interior voxels for this mesh (throws InputError when the
+/// mesh encloses no volume).
+double voxelSizeForTarget(const Mesh& mesh, std::size_t target);
+
+/// Mesh → level set with a filled interior. Throws InputError for meshes without volume.
+Voxelization voxelize(const Mesh& mesh, const VoxelizeOptions& options = {});
+
+} // namespace topomatch

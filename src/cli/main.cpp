@@ -1,0 +1,226 @@
+// topomatch command line: a thin layer over the library (DESIGN §6).
+#include "report.h"
+
+#include "topomatch/field.h"
+#include "topomatch/io.h"
+#include "topomatch/levels.h"
+#include "topomatch/progress.h"
+#include "topomatch/voxelize.h"
+
+#include <CLI/CLI.hpp>
+#include <tbb/global_control.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <malloc.h>
+#include <memory>
+
+namespace fs = std::filesystem;
+using namespace topomatch;
+using cli::Json;
+
+namespace {
+
+struct Common {
+    bool quiet = false;
+    int threads = 0;
+    std::string json;
+};
+
+void addCommon(CLI::App* cmd, Common& c) {
+    cmd->add_option("--json", c.json, "write a machine-readable report to this file");
+    cmd->add_flag("-q,--quiet", c.quiet, "no progress or summary output");
+    cmd->add_option("--threads", c.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 1024));
+}
+
+struct FieldArgs {
+    std::string mesh, output, side = "inner";
+    long long voxels = 500000;
+    double voxelSize = 0.0, padding = 0.25, tolerance = 1e-6;
+};
+
+struct LevelsArgs {
+    std::string field, outDir, format = "ply";
+    double step = 0.01;
+};
+
+int runField(const FieldArgs& a, const Common& c) {
+    if (fs::path(a.output).extension() != ".vdb")
+        throw InputError(a.output + ": the field file must end in .vdb");
+    requireParentDirectory(a.output);
+    if (!c.json.empty()) requireParentDirectory(c.json);
+    const Side side = parseSide(a.side);
+
+    Progress p(c.quiet);
+    p.begin("read");
+    const Mesh mesh = readMesh(a.mesh);
+    p.end(std::to_string(mesh.vertices.size()) + " vertices, " + std::to_string(mesh.faces.size()) + " faces");
+
+    p.begin("voxelize");
+    VoxelizeOptions vo;
+    vo.voxel_size = a.voxelSize;
+    vo.target_voxels = std::size_t(a.voxels);
+    Voxelization vox;
+    try {
+        vox = voxelize(mesh, vo);
+    } catch (const InputError& e) {
+        throw InputError(a.mesh + ": " + e.what());
+    }
+    p.end(std::to_string(vox.interior_voxels) + " interior voxels, h = " + std::to_string(vox.voxel_size));
+
+    p.begin("solve");
+    FieldOptions fo;
+    fo.side = side;
+    fo.padding = a.padding;
+    fo.tolerance = a.tolerance;
+    fo.on_iteration = [&](int it, double r) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "iteration %d, residual %.1e", it, r);
+        p.update(buf);
+    };
+    const Field field = solveField(vox, fo);
+    p.end(std::to_string(field.active_voxels) + " voxels, " + std::to_string(field.iterations) + " iterations");
+    if (!(field.residual <= a.tolerance))
+        throw std::runtime_error("the solver did not reach the tolerance (residual " + std::to_string(field.residual) + ")");
+
+    p.begin("write");
+    writeField(a.output, field);
+    p.end();
+
+    if (!c.json.empty()) {
+        Json j;
+        j["command"] = "field";
+        j["input"] = {{"file", a.mesh}, {"vertices", mesh.vertices.size()}, {"faces", mesh.faces.size()}};
+        const Json report = cli::fieldReport(field, vox);
+        for (auto it = report.begin(); it != report.end(); ++it) j[it.key()] = it.value();
+        j["seconds"] = cli::stageSeconds(p);
+        j["peak_memory_mib"] = peakMemoryMiB();
+        writeTextFile(c.json, j.dump(2) + "\n");
+    }
+    if (!c.quiet)
+        std::printf("%s: %s field on %zu voxels (h = %.6g), rho = %.6g, vmax = %.6g, %d iterations\n",
+                    a.output.c_str(), sideName(field.side), field.active_voxels, field.voxel_size, field.rho,
+                    field.vmax, field.iterations);
+    return 0;
+}
+
+int runLevels(const LevelsArgs& a, const Common& c) {
+    if (!c.json.empty()) requireParentDirectory(c.json);
+    if (!a.outDir.empty() && !fs::is_directory(a.outDir))
+        throw InputError(a.outDir + ": output directory does not exist");
+    if (!(a.step > 0.0 && a.step <= 1.0)) throw InputError("--step must be in (0, 1]");
+    if (a.format != "ply" && a.format != "obj" && a.format != "off")
+        throw InputError("--format must be ply, obj or off");
+
+    Progress p(c.quiet);
+    p.begin("read");
+    const Field field = readField(a.field);
+    p.end(std::string(sideName(field.side)) + " field, " + std::to_string(field.active_voxels) + " voxels");
+
+    p.begin("levels");
+    LevelOptions lo;
+    lo.step = a.step;
+    lo.keep_surfaces = !a.outDir.empty();
+    const LevelSweep sweep = sweepLevels(field, lo);
+    p.end(std::to_string(sweep.levels.size()) + " levels");
+
+    if (!a.outDir.empty()) {
+        p.begin("write");
+        for (std::size_t k = 0; k < sweep.levels.size(); ++k) {
+            char name[64];
+            std::snprintf(name, sizeof name, "level_%.3f.%s", sweep.levels[k].t, a.format.c_str());
+            writeMesh((fs::path(a.outDir) / name).string(), sweep.surfaces[k]);
+        }
+        p.end();
+    }
+    if (!c.json.empty()) {
+        Json j;
+        j["command"] = "levels";
+        j["field"] = a.field;
+        j["side"] = sideName(field.side);
+        j["vmax"] = field.vmax;
+        j["levels"] = cli::levelsReport(sweep)["levels"];
+        j["seconds"] = cli::stageSeconds(p);
+        writeTextFile(c.json, j.dump(2) + "\n");
+    }
+    if (!c.quiet) {
+        std::printf("%6s %12s %9s %9s %6s %9s %6s\n", "t", "isovalue", "vertices", "faces", "comps", "manifold", "genus");
+        for (const auto& l : sweep.levels)
+            std::printf("%6.2f %12.6g %9zu %9zu %6zu %9s %6s\n", l.t, l.isovalue, l.vertices, l.faces, l.components,
+                        l.manifold ? "yes" : "no", l.manifold ? std::to_string(l.genus).c_str() : "-");
+    }
+    return 0;
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    // OpenVDB's mesher and our per-level meshes allocate and free large blocks on every level;
+    // with glibc's defaults each becomes a fresh mmap whose pages the kernel must zero again.
+    // Keeping them in the heap halved the 101-level sweep of a 500K-voxel field (2.06 s → 1.0 s).
+    mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
+    mallopt(M_TRIM_THRESHOLD, 512 * 1024 * 1024);
+    CLI::App app{"topomatch: shape correspondence robust to topological noise"};
+    app.require_subcommand(1);
+    app.set_version_flag("--version", "topomatch 0.1.0");
+
+    Common common;
+    FieldArgs fa;
+    auto* field = app.add_subcommand("field", "voxelize a mesh and solve the deflation/inflation field");
+    field->add_option("MESH", fa.mesh, "input mesh (OFF, OBJ, PLY, STL)")->required();
+    field->add_option("-o,--output", fa.output, "output FIELD.vdb")->required();
+    field->add_option("--side", fa.side, "inner (deflation) or outer (inflation)")
+        ->check(CLI::IsMember({"inner", "outer"}));
+    auto* vox = field->add_option("--voxels", fa.voxels, "target number of interior voxels (default 500000)")
+                    ->check(CLI::Range(1000LL, 2000000000LL));
+    field->add_option("--voxel-size", fa.voxelSize, "voxel size in mesh units (instead of --voxels)")
+        ->check(CLI::PositiveNumber)
+        ->excludes(vox);
+    field->add_option("--padding", fa.padding, "outer side: box margin, fraction of the largest extent (default 0.25)")
+        ->check(CLI::Range(0.0, 4.0));
+    field->add_option("--tolerance", fa.tolerance, "relative residual of the solve (default 1e-6)")
+        ->check(CLI::Range(1e-14, 1e-1));
+    addCommon(field, common);
+
+    LevelsArgs la;
+    auto* levels = app.add_subcommand("levels", "level surfaces of a field with their genus");
+    levels->add_option("FIELD", la.field, "FIELD.vdb written by 'topomatch field'")->required();
+    levels->add_option("--step", la.step, "level spacing in t (default 0.01)");
+    levels->add_option("--out-dir", la.outDir, "write every level surface into this directory");
+    levels->add_option("--format", la.format, "format of the surfaces written: ply, obj or off (default ply)");
+    addCommon(levels, common);
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        std::fprintf(stderr, "topomatch: %s (see --help)\n", e.what());
+        return 2;
+    }
+
+    std::unique_ptr<tbb::global_control> threads;
+    if (common.threads > 0)
+        threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                        std::size_t(common.threads));
+    try {
+        if (*field) return runField(fa, common);
+        if (*levels) return runLevels(la, common);
+    } catch (const InputError& e) {
+        std::fprintf(stderr, "topomatch: %s\n", e.what());
+        return 2;
+    } catch (const std::bad_alloc&) {
+        std::fprintf(stderr, "topomatch: out of memory\n");
+        return 1;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "topomatch: %s\n", e.what());
+        return 1;
+    }
+    return 2;
+}

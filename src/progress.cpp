@@ -1,0 +1,47 @@
+// Terminal progress lines and peak memory.
+#include "topomatch/progress.h"
+
+#include <cstdio>
+#include <sys/resource.h>
+#include <unistd.h>
+
+namespace topomatch {
+
+Progress::Progress(bool quiet) : visible_(!quiet && ::isatty(STDERR_FILENO)) {}
+
+void Progress::begin(const std::string& stage) {
+    stage_ = stage;
+    start_ = last_ = std::chrono::steady_clock::now();
+    if (visible_) std::fprintf(stderr, "%s ...", stage.c_str()), std::fflush(stderr);
+}
+
+void Progress::update(const std::string& detail) {
+    if (!visible_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ < std::chrono::milliseconds(100)) return;
+    last_ = now;
+    std::fprintf(stderr, "\r\033[K%s ... %s", stage_.c_str(), detail.c_str());
+    std::fflush(stderr);
+}
+
+double Progress::end(const std::string& summary) {
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    stages_.emplace_back(stage_, s);
+    if (visible_) {
+        std::fprintf(stderr, "\r\033[K%s %s%s%.2f s\n", stage_.c_str(), summary.c_str(), summary.empty() ? "" : ", ", s);
+        std::fflush(stderr);
+    }
+    return s;
+}
+
+void Progress::message(const std::string& text) {
+    if (visible_) std::fprintf(stderr, "%s\n", text.c_str());
+}
+
+double peakMemoryMiB() {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return double(u.ru_maxrss) / 1024.0;
+}
+
+} // namespace topomatch

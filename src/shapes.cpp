@@ -1,0 +1,133 @@
+// Shapes made by the project: exact parametric meshes and meshed implicit solids.
+#include "topomatch/shapes.h"
+#include "topomatch/levels.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <cmath>
+#include <map>
+
+namespace topomatch {
+
+Mesh makeSphere(double radius, int subdivisions) {
+    const double t = (1.0 + std::sqrt(5.0)) / 2.0;
+    Mesh m;
+    m.vertices = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
+                  {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+    m.faces = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+               {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+               {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+    for (auto& p : m.vertices) p.normalize();
+    for (int s = 0; s < subdivisions; ++s) {
+        std::map<std::pair<int, int>, int> mid;
+        auto midpoint = [&](int a, int b) {
+            const auto key = std::minmax(a, b);
+            auto it = mid.find(key);
+            if (it != mid.end()) return it->second;
+            m.vertices.push_back((m.vertices[a] + m.vertices[b]).normalized());
+            return mid[key] = int(m.vertices.size()) - 1;
+        };
+        std::vector<std::array<int, 3>> faces;
+        faces.reserve(4 * m.faces.size());
+        for (const auto& f : m.faces) {
+            const int ab = midpoint(f[0], f[1]), bc = midpoint(f[1], f[2]), ca = midpoint(f[2], f[0]);
+            faces.push_back({f[0], ab, ca});
+            faces.push_back({f[1], bc, ab});
+            faces.push_back({f[2], ca, bc});
+            faces.push_back({ab, bc, ca});
+        }
+        m.faces.swap(faces);
+    }
+    for (auto& p : m.vertices) p *= radius;
+    return m;
+}
+
+Mesh makeTorus(double R, double r, int nu, int nv) {
+    Mesh m;
+    for (int i = 0; i < nu; ++i)
+        for (int j = 0; j < nv; ++j) {
+            const double u = 2.0 * M_PI * i / nu, v = 2.0 * M_PI * j / nv;
+            m.vertices.emplace_back((R + r * std::cos(v)) * std::cos(u), (R + r * std::cos(v)) * std::sin(u),
+                                    r * std::sin(v));
+        }
+    auto id = [&](int i, int j) { return ((i + nu) % nu) * nv + (j + nv) % nv; };
+    for (int i = 0; i < nu; ++i)
+        for (int j = 0; j < nv; ++j) {
+            const int a = id(i, j), b = id(i + 1, j), c = id(i + 1, j + 1), d = id(i, j + 1);
+            m.faces.push_back({a, b, c});
+            m.faces.push_back({a, c, d});
+        }
+    return m;
+}
+
+Mesh meshImplicit(const std::function<double(const Eigen::Vector3d&)>& f, const Eigen::Vector3d& lo,
+                  const Eigen::Vector3d& hi, double h) {
+    openvdb::initialize();
+    const Eigen::Vector3i n = ((hi - lo) / h).array().ceil().cast<int>() + 2;
+    auto grid = openvdb::FloatGrid::create(float(3.0 * h));
+    grid->setTransform(openvdb::math::Transform::createLinearTransform(h));
+    grid->transform().postTranslate(openvdb::Vec3d(lo.x() - h, lo.y() - h, lo.z() - h));
+    // Fill 8³ blocks in parallel, then add them to the tree in a fixed order.
+    using Leaf = openvdb::FloatTree::LeafNodeType;
+    std::vector<openvdb::Coord> origins;
+    for (int x = 0; x < n.x(); x += 8)
+        for (int y = 0; y < n.y(); y += 8)
+            for (int z = 0; z < n.z(); z += 8) origins.emplace_back(x, y, z);
+    std::vector<Leaf*> leaves(origins.size());
+    const auto& xf = grid->transform();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, origins.size()), [&](const auto& r) {
+        for (std::size_t b = r.begin(); b < r.end(); ++b) {
+            auto* leaf = new Leaf(origins[b], float(3.0 * h), false);
+            for (openvdb::Index k = 0; k < Leaf::SIZE; ++k) {
+                const openvdb::Coord ijk = origins[b] + Leaf::offsetToLocalCoord(k);
+                if (ijk.x() >= n.x() || ijk.y() >= n.y() || ijk.z() >= n.z()) continue;
+                const openvdb::Vec3d w = xf.indexToWorld(ijk);
+                leaf->setValueOn(k, float(f(Eigen::Vector3d(w.x(), w.y(), w.z()))));
+            }
+            leaves[b] = leaf;
+        }
+    });
+    for (auto* leaf : leaves) grid->tree().addLeaf(leaf);
+    grid->setGridClass(openvdb::GRID_LEVEL_SET);
+    return largestComponent(meshIsosurface(*grid, 0.0, true));
+}
+
+namespace {
+double capsuleDistance(const Eigen::Vector3d& p, const Capsule& c) {
+    const Eigen::Vector3d ab = c.b - c.a;
+    const double len2 = ab.squaredNorm();
+    const double s = len2 > 0.0 ? std::clamp((p - c.a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    return (p - (c.a + s * ab)).norm() - c.radius;
+}
+double torusDistance(const Eigen::Vector3d& p, double R, double r) {
+    const double q = std::hypot(p.x(), p.y()) - R;
+    return std::hypot(q, p.z()) - r;
+}
+} // namespace
+
+Mesh makeCapsuleUnion(const std::vector<Capsule>& caps, double h) {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (const auto& c : caps) {
+        lo = lo.cwiseMin(c.a.cwiseMin(c.b) - Eigen::Vector3d::Constant(c.radius));
+        hi = hi.cwiseMax(c.a.cwiseMax(c.b) + Eigen::Vector3d::Constant(c.radius));
+    }
+    auto f = [&](const Eigen::Vector3d& p) {
+        double d = 1e300;
+        for (const auto& c : caps) d = std::min(d, capsuleDistance(p, c));
+        return d;
+    };
+    return meshImplicit(f, lo, hi, h);
+}
+
+Mesh makeDoubleTorus(double R, double r, double h) {
+    const double a = 0.8 * R;
+    auto f = [&](const Eigen::Vector3d& p) {
+        return std::min(torusDistance(p - Eigen::Vector3d(-a, 0, 0), R, r),
+                        torusDistance(p - Eigen::Vector3d(a, 0, 0), R, r));
+    };
+    const Eigen::Vector3d ext(a + R + r, R + r, r);
+    return meshImplicit(f, -ext, ext, h);
+}
+
+} // namespace topomatch

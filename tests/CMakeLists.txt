@@ -1,0 +1,18 @@
+find_package(doctest REQUIRED)
+include(doctest)
+
+add_executable(topomatch_tests
+  main.cpp
+  test_mesh.cpp
+  test_io.cpp
+  test_voxelize.cpp
+  test_field.cpp
+  test_levels.cpp
+  test_cli.cpp)
+target_link_libraries(topomatch_tests PRIVATE topomatch doctest::doctest)
+target_compile_options(topomatch_tests PRIVATE ${TM_WARNINGS})
+target_compile_definitions(topomatch_tests PRIVATE
+  TOPOMATCH_CLI="$<TARGET_FILE:topomatch_cli>"
+  TOPOMATCH_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+add_dependencies(topomatch_tests topomatch_cli)
+doctest_discover_tests(topomatch_tests)

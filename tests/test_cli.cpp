@@ -1,0 +1,92 @@
+// The command line: field and levels on shipped data, JSON reports, exit codes, no partial output.
+#include "helpers.h"
+
+#include <doctest/doctest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <fstream>
+
+using testutil::runCli;
+using testutil::TempDir;
+
+namespace {
+const std::string kData = TOPOMATCH_DATA_DIR;
+nlohmann::json readJson(const std::string& p) { return nlohmann::json::parse(testutil::readFile(p)); }
+} // namespace
+
+TEST_CASE("field and levels on the shipped torus report genus 1 and valid JSON") {
+    TempDir dir;
+    auto r = runCli("field " + kData + "/torus.off -o " + (dir / "t.vdb") + " --voxels 40000 --json " +
+                        (dir / "f.json"),
+                    dir);
+    REQUIRE(r.code == 0);
+    CHECK(r.err.empty()); // not a terminal: no progress lines
+    const auto f = readJson(dir / "f.json");
+    CHECK(f["side"] == "inner");
+    CHECK(f["active_voxels"].get<double>() == doctest::Approx(40000).epsilon(0.05));
+    CHECK(f["residual"].get<double>() <= 1e-6);
+    CHECK(f["rho"].get<double>() == doctest::Approx(0.35).epsilon(0.05));
+    for (const char* k : {"voxel_size", "vmax", "iterations", "seconds"}) CHECK(f.contains(k));
+
+    const std::string out = dir / "levels";
+    std::filesystem::create_directory(out);
+    r = runCli("levels " + (dir / "t.vdb") + " --step 0.1 --out-dir " + out + " --json " + (dir / "l.json"), dir);
+    REQUIRE(r.code == 0);
+    const auto l = readJson(dir / "l.json");
+    REQUIRE(l["levels"].size() == 11);
+    const auto& first = l["levels"][1];
+    CHECK(first["manifold"] == true);
+    CHECK(first["genus"] == 1);
+    for (const char* k : {"t", "isovalue", "vertices", "faces", "components", "manifold", "genus"})
+        CHECK(first.contains(k));
+    CHECK(std::filesystem::exists(out + "/level_0.100.ply"));
+    std::size_t files = 0;
+    for ([[maybe_unused]] auto& e : std::filesystem::directory_iterator(out)) ++files;
+    CHECK(files == 11);
+}
+
+TEST_CASE("outer field through the CLI") {
+    TempDir dir;
+    const auto r = runCli("field " + kData + "/sphere.off --side outer --voxels 5000 --padding 0.5 -q -o " +
+                              (dir / "o.vdb") + " --json " + (dir / "o.json"),
+                          dir);
+    REQUIRE(r.code == 0);
+    CHECK(r.out.empty()); // --quiet
+    const auto j = readJson(dir / "o.json");
+    CHECK(j["side"] == "outer");
+    CHECK(j["active_voxels"].get<double>() > 5.0 * j["interior_voxels"].get<double>());
+}
+
+TEST_CASE("bad input and usage exit with 2, one line on stderr, no output file") {
+    TempDir dir;
+    {
+        std::ofstream(dir / "junk.off") << "OFF\n3 1 0\n0 0 0\n1 0 0\n";
+        std::ofstream(dir / "junk.vdb") << "not a vdb";
+        std::ofstream(dir / "flat.off") << "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+    }
+    const std::string torus = kData + "/torus.off", out = dir / "out.vdb";
+    const std::string cases[] = {
+        "field " + dir / "missing.off" + " -o " + out,
+        "field " + dir / "junk.off" + " -o " + out,
+        "field " + dir / "flat.off" + " -o " + out,
+        "field " + torus + " -o " + dir / "no/such/dir/out.vdb",
+        "field " + torus + " -o " + out + " --side sideways",
+        "field " + torus + " -o " + out + " --voxels -5",
+        "field " + torus + " -o " + out + " --voxels 1000 --voxel-size 0.1",
+        "field " + torus + " -o " + dir / "out.txt",
+        "levels " + dir / "junk.vdb",
+        "levels " + dir / "missing.vdb",
+        "levels " + dir / "junk.vdb" + " --step 0",
+        "frobnicate",
+    };
+    for (const auto& c : cases) {
+        CAPTURE(c);
+        const auto r = runCli(c, dir);
+        CHECK(r.code == 2);
+        CHECK(testutil::lineCount(r.err) == 1);
+        CHECK(r.err.rfind("topomatch: ", 0) == 0);
+        CHECK_FALSE(std::filesystem::exists(out));
+    }
+    CHECK(dir.fileCount() == 3); // only the inputs made above: no temporary files left
+}

@@ -1,0 +1,141 @@
+// Mesh reading/writing: formats, round trips, bad files, atomic writes.
+#include "helpers.h"
+
+#include "topomatch/io.h"
+#include "topomatch/shapes.h"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+using namespace topomatch;
+using testutil::TempDir;
+
+namespace {
+void writeRaw(const std::string& path, const std::string& text) {
+    std::ofstream out(path, std::ios::binary);
+    out << text;
+}
+double maxDistance(const Mesh& a, const Mesh& b) {
+    double d = 0.0;
+    for (std::size_t i = 0; i < a.vertices.size(); ++i) d = std::max(d, (a.vertices[i] - b.vertices[i]).norm());
+    return d;
+}
+} // namespace
+
+TEST_CASE("OBJ, PLY and OFF round trips keep vertices, order and faces") {
+    TempDir dir;
+    const Mesh m = makeTorus(1.0, 0.3, 24, 12);
+    for (const char* ext : {"obj", "ply", "off"}) {
+        CAPTURE(ext);
+        const std::string p = dir / (std::string("t.") + ext);
+        writeMesh(p, m);
+        const Mesh r = readMesh(p);
+        REQUIRE(r.vertices.size() == m.vertices.size());
+        REQUIRE(r.faces.size() == m.faces.size());
+        CHECK(maxDistance(r, m) < 1e-6);
+        CHECK(r.faces == m.faces);
+    }
+}
+
+TEST_CASE("coloured PLY and OFF are readable") {
+    TempDir dir;
+    const Mesh m = makeSphere(1.0, 1);
+    std::vector<std::array<std::uint8_t, 3>> colors(m.vertices.size(), {255, 10, 0});
+    writeMesh(dir / "c.ply", m, colors);
+    writeMesh(dir / "c.off", m, colors);
+    CHECK(readMesh(dir / "c.ply").faces.size() == m.faces.size());
+    CHECK(readMesh(dir / "c.off").faces.size() == m.faces.size());
+}
+
+TEST_CASE("ASCII PLY, ASCII STL and OBJ polygons are read") {
+    TempDir dir;
+    writeRaw(dir / "q.ply",
+             "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+             "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+             "0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n");
+    const Mesh q = readMesh(dir / "q.ply");
+    CHECK(q.vertices.size() == 4);
+    CHECK(q.faces.size() == 2); // the quad is fanned
+
+    writeRaw(dir / "t.stl",
+             "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\n"
+             "facet normal 0 0 1\nouter loop\nvertex 1 0 0\nvertex 1 1 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid t\n");
+    const Mesh s = readMesh(dir / "t.stl");
+    CHECK(s.faces.size() == 2);
+    CHECK(s.vertices.size() >= 4);
+
+    writeRaw(dir / "p.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 1.5 0\nf 1 2 3 5 4\n");
+    CHECK(readMesh(dir / "p.obj").faces.size() == 3);
+}
+
+TEST_CASE("non-manifold faces are kept as they are") {
+    TempDir dir;
+    writeRaw(dir / "fin.off", "OFF\n5 3 0\n0 0 0\n1 0 0\n0 1 0\n0 -1 0\n0 0 1\n3 0 1 2\n3 1 0 3\n3 0 1 4\n");
+    const Mesh m = readMesh(dir / "fin.off");
+    CHECK(m.faces.size() == 3);
+    CHECK(analyzeTopology(m).nonmanifold_edges == 1);
+}
+
+TEST_CASE("bad mesh files give one InputError naming the file") {
+    TempDir dir;
+    struct Case {
+        const char* name;
+        std::string text;
+        const char* expect;
+    };
+    const Case cases[] = {
+        {"empty.off", "", "empty file"},
+        {"garbage.off", std::string("OFF\x01\x02\x00\xff garbage", 15), "binary bytes"},
+        {"trunc.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n", "truncated"},
+        {"index.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", "line 6: face refers to vertex 7"},
+        {"word.obj", "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n", "line 2: 'zero' is not a number"},
+        {"index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", "face refers to vertex 3"},
+        {"trunc.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                      "0 0 0\n1 0 0\n", "truncated"},
+        {"nan.off", "OFF\n3 1 0\n0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n", "NaN"},
+        {"nofaces.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no faces"},
+        {"shape.xyz", "1 2 3\n", "unknown mesh format"},
+    };
+    for (const auto& c : cases) {
+        const std::string name = c.name, p = dir / c.name;
+        CAPTURE(name);
+        writeRaw(p, c.text);
+        try {
+            readMesh(p);
+            FAIL("no error for " << c.name);
+        } catch (const InputError& e) {
+            const std::string msg = e.what();
+            CHECK(msg.find(p) == 0);
+            CAPTURE(msg);
+            CHECK(msg.find(c.expect) != std::string::npos);
+            CHECK(msg.find('\n') == std::string::npos);
+        }
+    }
+    CHECK_THROWS_AS(readMesh(dir / "missing.off"), InputError);
+    // Binary PLY can carry a NaN coordinate as such.
+    Mesh m = makeSphere(1.0, 0);
+    m.vertices[3].y() = std::nan("");
+    writeMesh(dir / "nan.ply", m);
+    try {
+        readMesh(dir / "nan.ply");
+        FAIL("NaN accepted");
+    } catch (const InputError& e) {
+        CHECK(std::string(e.what()).find("vertex 3 has a NaN") != std::string::npos);
+    }
+}
+
+TEST_CASE("atomic writes leave nothing behind on failure") {
+    TempDir dir;
+    const std::string target = dir / "out.txt";
+    CHECK_THROWS(writeAtomically(target, [](const std::string& tmp) {
+        std::ofstream(tmp) << "half";
+        throw std::runtime_error("interrupted");
+    }));
+    CHECK(dir.fileCount() == 0);
+    writeTextFile(target, "done\n");
+    CHECK(testutil::readFile(target) == "done\n");
+    CHECK(dir.fileCount() == 1);
+    CHECK_THROWS_AS(writeTextFile(dir / "no/such/dir/x.txt", "x"), InputError);
+}

@@ -1,0 +1,95 @@
+// Topology of meshes: manifold tests, genus, components, hole capping.
+#include "topomatch/mesh.h"
+#include "topomatch/shapes.h"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+using namespace topomatch;
+
+TEST_CASE("icosphere is a closed genus-0 manifold") {
+    const Mesh m = makeSphere(1.0, 3);
+    const Topology t = analyzeTopology(m);
+    CHECK(t.vertices == 642);
+    CHECK(t.faces == 1280);
+    CHECK(t.edges == 1920);
+    CHECK(t.euler == 2);
+    CHECK(t.closed_manifold);
+    CHECK(t.genus == 0);
+    CHECK(t.components == 1);
+}
+
+TEST_CASE("torus has genus 1 and the double torus genus 2") {
+    const Topology t = analyzeTopology(makeTorus(1.0, 0.3, 40, 20));
+    CHECK(t.closed_manifold);
+    CHECK(t.euler == 0);
+    CHECK(t.genus == 1);
+    const Topology d = analyzeTopology(makeDoubleTorus(1.0, 0.35, 0.05));
+    CHECK(d.closed_manifold);
+    CHECK(d.genus == 2);
+}
+
+TEST_CASE("non-manifold vertex and edge are detected") {
+    // Two tetrahedra sharing one vertex (a pinch point): every edge has two faces.
+    Mesh a = makeSphere(1.0, 0);
+    Mesh tet;
+    tet.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {-1, 0, 0}, {0, -1, 0}, {0, 0, -1}};
+    tet.faces = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}, {0, 4, 5}, {0, 6, 4}, {0, 5, 6}, {4, 6, 5}};
+    Topology t = analyzeTopology(tet);
+    CHECK(t.boundary_edges == 0);
+    CHECK(t.nonmanifold_edges == 0);
+    CHECK(t.nonmanifold_vertices == 1);
+    CHECK_FALSE(t.closed_manifold);
+    CHECK(t.genus == -1);
+    // Three faces on one edge.
+    Mesh fin;
+    fin.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}};
+    fin.faces = {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}};
+    t = analyzeTopology(fin);
+    CHECK(t.nonmanifold_edges == 1);
+    CHECK_FALSE(t.closed_manifold);
+    CHECK(analyzeTopology(a).closed_manifold);
+}
+
+TEST_CASE("volume, area and orientation of a sphere") {
+    Mesh m = makeSphere(2.0, 5);
+    CHECK(signedVolume(m) == doctest::Approx(4.0 / 3.0 * M_PI * 8.0).epsilon(0.01));
+    CHECK(surfaceArea(m) == doctest::Approx(4.0 * M_PI * 4.0).epsilon(0.01));
+    flipFaces(m);
+    CHECK(signedVolume(m) < 0.0);
+}
+
+TEST_CASE("largest component is kept and components are counted") {
+    Mesh a = makeSphere(1.0, 3), b = makeSphere(0.5, 2);
+    Mesh both = a;
+    const int off = int(both.vertices.size());
+    for (auto p : b.vertices) both.vertices.push_back(p + Eigen::Vector3d(5, 0, 0));
+    for (auto f : b.faces) both.faces.push_back({f[0] + off, f[1] + off, f[2] + off});
+    std::size_t count = 0;
+    const Mesh big = largestComponent(both, &count);
+    CHECK(count == 2);
+    CHECK(big.faces.size() == a.faces.size());
+    CHECK(big.vertices.size() == a.vertices.size());
+    CHECK(analyzeTopology(both).components == 2);
+}
+
+TEST_CASE("capping holes closes an open mesh with consistent orientation") {
+    Mesh m = makeSphere(1.0, 4);
+    const double closedVolume = signedVolume(m);
+    // Cut a cap: remove every face whose centroid has z > 0.8 (one hole of many edges).
+    std::vector<std::array<int, 3>> kept;
+    for (const auto& f : m.faces)
+        if ((m.vertices[f[0]] + m.vertices[f[1]] + m.vertices[f[2]]).z() / 3.0 <= 0.8) kept.push_back(f);
+    m.faces = kept;
+    Topology t = analyzeTopology(m);
+    CHECK(t.boundary_edges > 10);
+    CHECK(capHoles(m) == 1);
+    t = analyzeTopology(m);
+    CHECK(t.closed_manifold);
+    CHECK(t.genus == 0);
+    // The flat cap removes the spherical cap above z ≈ 0.8: π k²(3 − k)/3 with k ≈ 0.2.
+    const double k = 0.2;
+    CHECK(signedVolume(m) == doctest::Approx(closedVolume - M_PI * k * k * (3 - k) / 3).epsilon(0.01));
+    CHECK(capHoles(m) == 0);
+}

@@ -1,0 +1,105 @@
+// Mesh → level set: voxel size from a voxel target, maximal radius, holes, self-intersections.
+#include "topomatch/io.h"
+#include "topomatch/shapes.h"
+#include "topomatch/voxelize.h"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+using namespace topomatch;
+
+namespace {
+Voxelization vox(const Mesh& m, std::size_t target) {
+    VoxelizeOptions o;
+    o.target_voxels = target;
+    return voxelize(m, o);
+}
+} // namespace
+
+TEST_CASE("voxel target and maximal radius of a ball") {
+    const Voxelization v = vox(makeSphere(1.0, 5), 100000);
+    CHECK(double(v.interior_voxels) == doctest::Approx(100000).epsilon(0.03));
+    CHECK(v.voxel_size == doctest::Approx(std::cbrt(4.0 / 3.0 * M_PI / 100000)).epsilon(0.01));
+    CHECK(v.rho == doctest::Approx(1.0).epsilon(0.02));
+    CHECK(v.sdf->getGridClass() == openvdb::GRID_LEVEL_SET);
+    // Distances are in world units: one voxel inside the surface along +x.
+    const auto acc = v.sdf->getConstAccessor();
+    const openvdb::Coord c = v.sdf->transform().worldToIndexCellCentered(openvdb::Vec3d(0.5, 0, 0));
+    CHECK(acc.getValue(c) == doctest::Approx(-0.5).epsilon(0.05));
+}
+
+TEST_CASE("a fixed voxel size is honoured") {
+    VoxelizeOptions o;
+    o.voxel_size = 0.05;
+    const Voxelization v = voxelize(makeSphere(1.0, 4), o);
+    CHECK(v.voxel_size == 0.05);
+    CHECK(double(v.interior_voxels) == doctest::Approx(4.0 / 3.0 * M_PI / 1.25e-4).epsilon(0.03));
+}
+
+TEST_CASE("a mesh with holes still voxelizes to one solid") {
+    const Mesh closed = makeSphere(1.0, 4);
+    Mesh open = closed;
+    // Remove two patches of faces (holes many voxels wide at this resolution).
+    std::vector<std::array<int, 3>> kept;
+    for (const auto& f : open.faces) {
+        const Eigen::Vector3d c = (open.vertices[f[0]] + open.vertices[f[1]] + open.vertices[f[2]]) / 3.0;
+        if (c.z() < 0.85 && c.x() > -0.9) kept.push_back(f);
+    }
+    open.faces = kept;
+    const Voxelization a = vox(closed, 50000), b = vox(open, 50000);
+    CHECK(b.capped_holes == 2);
+    // The solid is the sphere with two flat caps: its volume, not a leaked shell.
+    Mesh capped = open;
+    capHoles(capped);
+    const double h3 = std::pow(b.voxel_size, 3);
+    CHECK(double(b.interior_voxels) * h3 == doctest::Approx(signedVolume(capped)).epsilon(0.03));
+    CHECK(signedVolume(capped) < 0.99 * signedVolume(closed));
+    CHECK(b.rho > 0.85);
+
+    // Without capping the flood fill leaks through the holes: the interior is lost.
+    VoxelizeOptions o;
+    o.voxel_size = a.voxel_size;
+    o.cap_holes = false;
+    bool leaked = false;
+    try {
+        leaked = double(voxelize(open, o).interior_voxels) < 0.5 * double(a.interior_voxels);
+    } catch (const InputError&) {
+        leaked = true;
+    }
+    CHECK(leaked);
+}
+
+TEST_CASE("overlapping closed parts give the volume of their union") {
+    Mesh m = makeSphere(1.0, 4);
+    const Mesh s = makeSphere(1.0, 4);
+    const int off = int(m.vertices.size());
+    for (auto p : s.vertices) m.vertices.push_back(p + Eigen::Vector3d(1.0, 0, 0));
+    for (auto f : s.faces) m.faces.push_back({f[0] + off, f[1] + off, f[2] + off});
+    VoxelizeOptions o;
+    o.voxel_size = 0.04;
+    const Voxelization v = voxelize(m, o);
+    // Union of two unit balls whose centres are 1 apart: 2·(4/3)π − lens(π·5/12).
+    const double union_ = 2.0 * 4.0 / 3.0 * M_PI - 5.0 * M_PI / 12.0;
+    CHECK(double(v.interior_voxels) * std::pow(0.04, 3) == doctest::Approx(union_).epsilon(0.03));
+}
+
+TEST_CASE("meshes far from the origin voxelize like centred ones") {
+    Mesh m = makeSphere(1.0, 4);
+    const Voxelization a = vox(m, 30000);
+    for (auto& p : m.vertices) p += Eigen::Vector3d(1e5, -2e5, 3e4);
+    const Voxelization b = vox(m, 30000);
+    CHECK(double(b.interior_voxels) == doctest::Approx(double(a.interior_voxels)).epsilon(0.01));
+    CHECK(b.rho == doctest::Approx(a.rho).epsilon(0.01));
+}
+
+TEST_CASE("a flat sheet encloses no volume") {
+    Mesh sheet;
+    sheet.vertices = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+    sheet.faces = {{0, 1, 2}, {0, 2, 3}, {0, 2, 1}, {0, 3, 2}}; // both sides: closed but flat
+    CHECK_THROWS_AS(vox(sheet, 10000), InputError);
+    Mesh tri;
+    tri.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    tri.faces = {{0, 1, 2}};
+    CHECK_THROWS_AS(vox(tri, 10000), InputError);
+}
