@@ -11,6 +11,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -196,8 +197,8 @@ public:
             cur_ = lineStart_ = pos_;
             pos_ = lineEnd_ + 1;
             ++line_;
-            const std::size_t hash = text_.find('#', lineStart_);
-            if (hash < lineEnd_) lineEnd_ = hash;
+            if (const void* hash = std::memchr(text_.data() + lineStart_, '#', lineEnd_ - lineStart_))
+                lineEnd_ = std::size_t(static_cast<const char*>(hash) - text_.data());
             skipSpace();
             if (cur_ < lineEnd_) return true;
         }
