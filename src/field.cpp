@@ -2,12 +2,18 @@
 #include "topomatch/field.h"
 #include "topomatch/io.h"
 
+#include <openvdb/tools/Interpolation.h>
 #include <openvdb/tree/LeafManager.h>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cstdlib>
+#include <sys/mman.h>
+#include <cstdio>
+#include <limits>
+#include <memory>
 #include <cmath>
 #include <numeric>
 
@@ -23,6 +29,37 @@ Side parseSide(const std::string& name) {
 
 namespace {
 
+/// Allocator for the solver's large arrays: 2 MiB aligned and marked for transparent huge
+/// pages, which cuts the page faults of first touch by 512×.
+template <class T>
+struct HugeAllocator {
+    using value_type = T;
+    HugeAllocator() = default;
+    template <class U>
+    HugeAllocator(const HugeAllocator<U>&) {}
+    T* allocate(std::size_t n) {
+        const std::size_t bytes = n * sizeof(T);
+        constexpr std::size_t kHuge = 2u << 20;
+        if (bytes < 4 * kHuge) return static_cast<T*>(::operator new(bytes));
+        const std::size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
+        void* p = std::aligned_alloc(kHuge, rounded);
+        if (!p) throw std::bad_alloc();
+        ::madvise(p, rounded, MADV_HUGEPAGE);
+        return static_cast<T*>(p);
+    }
+    void deallocate(T* p, std::size_t n) {
+        if (n * sizeof(T) < 4 * (2u << 20)) ::operator delete(p);
+        else std::free(p);
+    }
+    template <class U>
+    bool operator==(const HugeAllocator<U>&) const { return true; }
+    template <class U>
+    bool operator!=(const HugeAllocator<U>&) const { return false; }
+};
+template <class T>
+using BigVector = std::vector<T, HugeAllocator<T>>;
+using Vec = BigVector<double>;
+
 using openvdb::Coord;
 using FloatLeaf = openvdb::FloatTree::LeafNodeType;
 using Int32Leaf = openvdb::Int32Tree::LeafNodeType;
@@ -31,6 +68,36 @@ using LeafMask = FloatLeaf::NodeMaskType;
 constexpr double kThetaMin = 0.01; // closest sub-voxel boundary distance, in voxels
 const Coord kDirs[6] = {Coord(-1, 0, 0), Coord(1, 0, 0), Coord(0, -1, 0),
                         Coord(0, 1, 0),  Coord(0, 0, -1), Coord(0, 0, 1)};
+
+/// Values of a tree around one 8³ block: the 27 leaves of its 3×3×3 neighbourhood are probed
+/// once per block, so neighbour lookups do not thrash a ValueAccessor's one-leaf cache.
+template <class TreeT>
+class LeafCache {
+public:
+    using LeafT = typename TreeT::LeafNodeType;
+    using ValueT = typename TreeT::ValueType;
+    explicit LeafCache(const TreeT& tree) : acc_(tree) {}
+    void centre(const Coord& origin) {
+        origin_ = origin;
+        int k = 0;
+        for (int dx = -1; dx <= 1; ++dx)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dz = -1; dz <= 1; ++dz)
+                    leaves_[k++] = acc_.probeConstLeaf(origin + Coord(dx * 8, dy * 8, dz * 8));
+    }
+    ValueT get(const Coord& c) {
+        const int dx = ((c.x() - origin_.x()) >> 3) + 1, dy = ((c.y() - origin_.y()) >> 3) + 1,
+                  dz = ((c.z() - origin_.z()) >> 3) + 1;
+        if (unsigned(dx) < 3u && unsigned(dy) < 3u && unsigned(dz) < 3u)
+            if (const LeafT* l = leaves_[dx * 9 + dy * 3 + dz]) return l->getValue(c);
+        return acc_.getValue(c);
+    }
+
+private:
+    openvdb::tree::ValueAccessor<const TreeT> acc_;
+    const LeafT* leaves_[27] = {};
+    Coord origin_;
+};
 
 /// The domain: 8³ blocks with a mask of the voxels that are unknowns, numbered block by block.
 struct Domain {
@@ -106,42 +173,82 @@ Domain outerDomain(const openvdb::FloatTree& sdf, const openvdb::CoordBBox& box)
 /// Rows are scaled by h², so off-diagonals are -1 and diag = #neighbours + Σ 1/θ + h²/ρ².
 struct Stencil {
     std::size_t n = 0;
-    std::vector<std::int32_t> nbr; // 6 per unknown, -1 for none
-    std::vector<double> diag;
+    BigVector<std::int32_t> nbr; // 6 per unknown, -1 for none
+    Vec diag;
 };
 
-Stencil assemble(const Domain& dom, const openvdb::FloatTree& sdf, Side side, double h, double rho) {
+/// φ at the centre of a cell of multigrid level k: the level set itself at k = 0, trilinear
+/// samples at the centres of the 2^k-sized cells above that.
+class PhiAt {
+public:
+    PhiAt(const openvdb::FloatTree& sdf, int level) : acc_(sdf), cache_(sdf), level_(level) {}
+    void centre(const Coord& blockOrigin) {
+        if (level_ == 0) cache_.centre(blockOrigin);
+    }
+    double operator()(const Coord& c) {
+        if (level_ == 0) return cache_.get(c);
+        const double s = double(1 << level_), o = (s - 1.0) / 2.0;
+        const openvdb::Vec3d x(c.x() * s + o, c.y() * s + o, c.z() * s + o);
+        return openvdb::tools::BoxSampler::sample(acc_, x);
+    }
+
+private:
+    openvdb::tree::ValueAccessor<const openvdb::FloatTree> acc_;
+    LeafCache<openvdb::FloatTree> cache_;
+    int level_;
+};
+
+/// Assembles the operator of one level. A neighbour outside the domain is a Dirichlet
+/// boundary at the sub-voxel crossing θ when the sign of φ changes towards it, and a
+/// zero-flux (Neumann) boundary beyond the outer box. Coarse levels hold every parent of a
+/// finer cell (so the grid transfers need no special cases); a coarse cell whose centre lies
+/// beyond the surface is decoupled and held at the boundary value 0, and its neighbours see the
+/// surface at the crossing between the two centres, as on the finest level.
+Stencil assemble(const Domain& dom, const openvdb::FloatTree& sdf, int level, Side side, double h, double rho) {
     Stencil A;
     A.n = dom.size;
     A.nbr.assign(6 * A.n, -1);
     A.diag.assign(A.n, 0.0);
     const double screen = (h * h) / (rho * rho);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dom.origin.size()), [&](const auto& r) {
-        openvdb::tree::ValueAccessor<const openvdb::Int32Tree> idx(*dom.index);
-        openvdb::tree::ValueAccessor<const openvdb::FloatTree> phi(sdf);
+        LeafCache<openvdb::Int32Tree> idx(*dom.index);
+        PhiAt phi(sdf, level);
+        auto inDomain = [side](double phi) { return side == Side::Inner ? phi < 0.0 : phi >= 0.0; };
+        auto crossingTheta = [](double phiI, double phiN) {
+            const double a = std::abs(phiI), c = std::abs(phiN);
+            return std::max(a + c > 0.0 ? a / (a + c) : 1.0, kThetaMin);
+        };
         for (std::size_t b = r.begin(); b < r.end(); ++b) {
+            idx.centre(dom.origin[b]);
+            phi.centre(dom.origin[b]);
             std::size_t i = dom.offset[b];
             for (auto it = dom.mask[b].beginOn(); it; ++it, ++i) {
                 const Coord ijk = dom.origin[b] + FloatLeaf::offsetToLocalCoord(it.pos());
                 double diag = screen;
-                double phiI = -1.0;
-                bool phiRead = false;
+                const double phiI = phi(ijk);
+                if (!inDomain(phiI)) {
+                    // A coarse cell centred beyond the surface: its value is the boundary's, 0.
+                    A.diag[i] = screen + 1.0 / kThetaMin;
+                    continue;
+                }
                 for (int d = 0; d < 6; ++d) {
                     const Coord nb = ijk + kDirs[d];
-                    const int j = idx.getValue(nb);
+                    const int j = idx.get(nb);
                     if (j >= 0) {
+                        if (level > 0) {
+                            const double phiN = phi(nb);
+                            if (!inDomain(phiN)) { // the surface passes between the two centres
+                                diag += 1.0 / crossingTheta(phiI, phiN);
+                                continue;
+                            }
+                        }
                         A.nbr[6 * i + d] = j;
                         diag += 1.0;
                         continue;
                     }
-                    const double phiN = phi.getValue(nb);
-                    const bool acrossSurface = side == Side::Inner || phiN < 0.0;
-                    if (!acrossSurface) continue; // outside the box: zero-flux Neumann
-                    if (!phiRead) phiI = phi.getValue(ijk), phiRead = true;
-                    const double a = std::abs(phiI), c = std::abs(phiN);
-                    double theta = (a + c) > 0.0 ? a / (a + c) : 1.0;
-                    if ((side == Side::Inner) == (phiN < 0.0)) theta = 1.0; // no sign change
-                    diag += 1.0 / std::max(theta, kThetaMin);
+                    const double phiN = phi(nb);
+                    if (side == Side::Outer && phiN >= 0.0) continue; // beyond the box: Neumann
+                    diag += inDomain(phiN) ? 1.0 : 1.0 / crossingTheta(phiI, phiN);
                 }
                 A.diag[i] = diag;
             }
@@ -172,104 +279,500 @@ void blockFor(std::size_t n, F&& body) {
     });
 }
 
+template <class T>
+inline double applyRow(const Stencil& A, const T* x, std::size_t i) {
+    const std::int32_t* nb = &A.nbr[6 * i];
+    double v = A.diag[i] * double(x[i]);
+    for (int d = 0; d < 6; ++d)
+        if (nb[d] >= 0) v -= double(x[nb[d]]);
+    return v;
+}
+
+double dot(const Vec& a, const Vec& b) {
+    return blockSum(a.size(), [&](std::size_t s, std::size_t e) {
+        double t = 0.0;
+        for (std::size_t i = s; i < e; ++i) t += a[i] * b[i];
+        return t;
+    });
+}
+
+/// Geometric multigrid V-cycle, used as the preconditioner of CG. Level k+1 has one cell per
+/// 2×2×2 cells of level k (all parents of level-k cells), its operator re-discretised with φ
+/// sampled at the coarse centres. Prolongation P is cell-centred trilinear; restriction is
+/// ½Pᵀ (the factor makes the re-discretised h²-scaled coarse operator match PᵀAP), so with
+/// symmetric damped-Jacobi smoothing the V-cycle is a symmetric positive definite operator.
+/// Both transfers are gathers, which keeps every result independent of the thread count.
+class Multigrid {
+public:
+    /// `box`: the finest level's box on the outer side (Neumann walls), empty on the inner side.
+    Multigrid(const Domain& fine, const Stencil& fineA, const openvdb::FloatTree& sdf, Side side, double h,
+              double rho, const openvdb::CoordBBox& box) {
+        levels_.reserve(kMaxLevels); // Level::A points into the vector's elements
+        levels_.emplace_back();
+        levels_[0].A = &fineA;
+        setup(levels_[0], fine);
+        const Domain* dom = &fine;
+        while (dom->size > kCoarsest && levels_.size() < kMaxLevels) {
+            const int k = int(levels_.size());
+            Level c;
+            c.dom = std::make_unique<Domain>(coarsen(*dom));
+            if (c.dom->size == dom->size) break;
+            c.ownA = assemble(*c.dom, sdf, k, side, h * double(1 << k), rho);
+            c.A = &c.ownA;
+            const openvdb::CoordBBox cbox =
+                box.empty() ? box
+                            : openvdb::CoordBBox(Coord(box.min().x() >> k, box.min().y() >> k, box.min().z() >> k),
+                                                 Coord(box.max().x() >> k, box.max().y() >> k, box.max().z() >> k));
+            link(*dom, c, cbox);
+            setup(c, *c.dom);
+            levels_.push_back(std::move(c));
+            levels_.back().A = &levels_.back().ownA;
+            dom = levels_.back().dom.get();
+        }
+    }
+
+    std::size_t levels() const { return levels_.size(); }
+
+    /// z = M⁻¹ r.
+    void apply(const Vec& r, Vec& z) {
+        Level& L = levels_[0];
+        blockFor(r.size(), [&](std::size_t a, std::size_t e) {
+            for (std::size_t i = a; i < e; ++i) L.b[i] = Real(r[i]);
+        });
+        vcycle(0);
+        blockFor(r.size(), [&](std::size_t a, std::size_t e) {
+            for (std::size_t i = a; i < e; ++i) z[i] = double(L.x[i]);
+        });
+    }
+
+private:
+    // Single precision inside the preconditioner: half the memory traffic of double and the
+    // same iteration counts; the outer CG iterates in double.
+    using Real = float;
+    static constexpr int kZero = -1, kMirror = -2;
+    static constexpr std::size_t kCoarsest = 2000;
+    static constexpr std::size_t kMaxLevels = 12;
+    // Two symmetric red-black sweeps before and after the coarse correction: 2 beat 1 and 3 on
+    // time (teapot 379 outer at 8.9M voxels: 19 / 14 / 12 iterations).
+    static constexpr int kSweeps = 2;
+
+    struct Level {
+        const Stencil* A = nullptr;
+        Stencil ownA;
+        std::unique_ptr<Domain> dom;          // coarse levels only
+        BigVector<std::int32_t> children;   // 8 per cell: cells of the finer level (-1 none)
+        BigVector<std::int32_t> nbr27;      // 27 per cell: this level's cells at offsets -1..1
+        BigVector<Real> inv, x, b, r;
+        BigVector<std::int32_t> colour[2]; // cells with even / odd x+y+z
+    };
+
+    /// Parents of every cell, as blocks: each fine 8³ block maps into one 4³ quarter of a coarse
+    /// block, so the coarse masks are ORs of at most 8 fine blocks (grouped by a sort, in
+    /// parallel, deterministic).
+    static Domain coarsen(const Domain& f) {
+        const std::size_t nb = f.origin.size();
+        auto parentBlock = [](const Coord& o) { return Coord((o.x() >> 1) & ~7, (o.y() >> 1) & ~7, (o.z() >> 1) & ~7); };
+        std::vector<std::size_t> order(nb);
+        std::iota(order.begin(), order.end(), std::size_t(0));
+        std::vector<Coord> parent(nb);
+        for (std::size_t b = 0; b < nb; ++b) parent[b] = parentBlock(f.origin[b]);
+        std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+            return parent[a] < parent[b] || (!(parent[b] < parent[a]) && a < b);
+        });
+        std::vector<std::size_t> groupStart;
+        for (std::size_t k = 0; k < nb; ++k)
+            if (k == 0 || parent[order[k]] != parent[order[k - 1]]) groupStart.push_back(k);
+        groupStart.push_back(nb);
+        Domain d;
+        const std::size_t ng = groupStart.size() - 1;
+        d.origin.resize(ng);
+        d.mask.resize(ng);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ng), [&](const auto& r) {
+            for (std::size_t g = r.begin(); g < r.end(); ++g) {
+                const Coord po = parent[order[groupStart[g]]];
+                d.origin[g] = po;
+                LeafMask m;
+                for (std::size_t k = groupStart[g]; k < groupStart[g + 1]; ++k) {
+                    const std::size_t b = order[k];
+                    for (auto it = f.mask[b].beginOn(); it; ++it) {
+                        const Coord c = f.origin[b] + FloatLeaf::offsetToLocalCoord(it.pos());
+                        m.setOn(FloatLeaf::coordToOffset(Coord(c.x() >> 1, c.y() >> 1, c.z() >> 1)));
+                    }
+                }
+                d.mask[g] = m;
+            }
+        });
+        d.finish();
+        return d;
+    }
+
+    /// Children and 27-neighbourhoods of the cells of coarse level `c`. A missing neighbour is
+    /// kZero beyond the surface (the boundary value) and kMirror beyond a Neumann wall of the box,
+    /// where the transfers extend the cell's own value instead.
+    static void link(const Domain& fine, Level& c, const openvdb::CoordBBox& box) {
+        const Domain& cd = *c.dom;
+        c.children.assign(8 * cd.size, -1);
+        c.nbr27.assign(27 * cd.size, -1);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cd.origin.size()), [&](const auto& r) {
+            openvdb::tree::ValueAccessor<const openvdb::Int32Tree> fi(*fine.index);
+            LeafCache<openvdb::Int32Tree> ci(*cd.index);
+            for (std::size_t b = r.begin(); b < r.end(); ++b) {
+                ci.centre(cd.origin[b]);
+                std::size_t i = cd.offset[b];
+                for (auto it = cd.mask[b].beginOn(); it; ++it, ++i) {
+                    const Coord I = cd.origin[b] + FloatLeaf::offsetToLocalCoord(it.pos());
+                    // The 8 children share one fine leaf (2I is even).
+                    const Coord first(2 * I.x(), 2 * I.y(), 2 * I.z());
+                    const auto* leaf = fi.probeConstLeaf(first);
+                    for (int o = 0; o < 8; ++o) {
+                        const Coord ch(first.x() + (o >> 2), first.y() + ((o >> 1) & 1), first.z() + (o & 1));
+                        c.children[8 * i + o] = leaf ? leaf->getValue(ch) : -1;
+                    }
+                    int k = 0;
+                    for (int dx = -1; dx <= 1; ++dx)
+                        for (int dy = -1; dy <= 1; ++dy)
+                            for (int dz = -1; dz <= 1; ++dz) {
+                                const Coord N = I + Coord(dx, dy, dz);
+                                int j = ci.get(N);
+                                if (j < 0) j = (!box.empty() && !box.isInside(N)) ? kMirror : kZero;
+                                c.nbr27[27 * i + k++] = j;
+                            }
+                }
+            }
+        });
+    }
+
+    static void setup(Level& L, const Domain& dom) {
+        const std::size_t n = L.A->n;
+        L.inv.resize(n);
+        for (std::size_t i = 0; i < n; ++i) L.inv[i] = Real(1.0 / L.A->diag[i]);
+        L.x.assign(n, Real(0)), L.b.assign(n, Real(0)), L.r.assign(n, Real(0));
+        // Colour lists block by block: counts, offsets, then a parallel fill.
+        const std::size_t nb = dom.origin.size();
+        std::vector<std::size_t> count[2] = {std::vector<std::size_t>(nb + 1, 0), std::vector<std::size_t>(nb + 1, 0)};
+        auto parity = [&](std::size_t b, openvdb::Index pos) {
+            const Coord c = dom.origin[b] + FloatLeaf::offsetToLocalCoord(pos);
+            return (c.x() + c.y() + c.z()) & 1;
+        };
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb), [&](const auto& r) {
+            for (std::size_t b = r.begin(); b < r.end(); ++b)
+                for (auto it = dom.mask[b].beginOn(); it; ++it) ++count[parity(b, it.pos())][b + 1];
+        });
+        for (int c = 0; c < 2; ++c) {
+            for (std::size_t b = 0; b < nb; ++b) count[c][b + 1] += count[c][b];
+            L.colour[c].resize(count[c][nb]);
+        }
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb), [&](const auto& r) {
+            for (std::size_t b = r.begin(); b < r.end(); ++b) {
+                std::size_t next[2] = {count[0][b], count[1][b]};
+                std::size_t i = dom.offset[b];
+                for (auto it = dom.mask[b].beginOn(); it; ++it, ++i) {
+                    const int c = parity(b, it.pos());
+                    L.colour[c][next[c]++] = std::int32_t(i);
+                }
+            }
+        });
+    }
+
+    static int n27(int dx, int dy, int dz) { return (dx + 1) * 9 + (dy + 1) * 3 + (dz + 1); }
+
+    /// Total weight that child o of a cell takes from the cell itself through mirrored
+    /// (beyond-the-wall) neighbours, given the cell's 27-neighbourhood.
+    static Real mirrorWeight(const std::int32_t* nb, int o) {
+        const int sx = (o >> 2) ? 1 : -1, sy = ((o >> 1) & 1) ? 1 : -1, sz = (o & 1) ? 1 : -1;
+        double w = 0.0;
+        for (int q = 1; q < 8; ++q) {
+            const int ex = q >> 2, ey = (q >> 1) & 1, ez = q & 1;
+            if (nb[n27(ex * sx, ey * sy, ez * sz)] == kMirror)
+                w += (ex ? 0.25 : 0.75) * (ey ? 0.25 : 0.75) * (ez ? 0.25 : 0.75);
+        }
+        return Real(w);
+    }
+
+    /// One non-zero entry of Pᵀ seen from a coarse cell J: the child `child` of the neighbour
+    /// J + d (d = `neighbour` in the 27-table) interpolates from J with `weight`.
+    struct Tap {
+        int neighbour, child;
+        Real weight;
+    };
+
+    /// The 64 taps: per axis, J's own two children weigh 3/4 and the near child of each
+    /// neighbour 1/4 (the far child does not see J).
+    static const std::vector<Tap>& restrictionTaps() {
+        static const std::vector<Tap> taps = [] {
+            std::vector<Tap> t;
+            for (int dx = -1; dx <= 1; ++dx)
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dz = -1; dz <= 1; ++dz)
+                        for (int o = 0; o < 8; ++o) {
+                            const int oc[3] = {o >> 2, (o >> 1) & 1, o & 1}, dd[3] = {dx, dy, dz};
+                            double w = 1.0;
+                            for (int ax = 0; ax < 3; ++ax) {
+                                if (dd[ax] == 0) w *= 0.75;
+                                else if ((dd[ax] == -1) == (oc[ax] == 1)) w *= 0.25;
+                                else w = 0.0;
+                            }
+                            if (w > 0.0) t.push_back({n27(dx, dy, dz), o, Real(w)});
+                        }
+            return t;
+        }();
+        return taps;
+    }
+
+    /// One Gauss-Seidel half-sweep over the cells of one colour: their neighbours all have the
+    /// other colour, so the cells update independently (in parallel, in place, deterministic).
+    static void relax(Level& L, int colour, bool fromZero) {
+        const Stencil& A = *L.A;
+        const auto& cells = L.colour[colour];
+        blockFor(cells.size(), [&](std::size_t a, std::size_t e) {
+            for (std::size_t k = a; k < e; ++k) {
+                const std::size_t i = std::size_t(cells[k]);
+                if (fromZero) {
+                    L.x[i] = L.b[i] * L.inv[i];
+                    continue;
+                }
+                const std::int32_t* nb = &A.nbr[6 * i];
+                Real s = L.b[i];
+                for (int d = 0; d < 6; ++d)
+                    if (nb[d] >= 0) s += L.x[nb[d]];
+                L.x[i] = s * L.inv[i];
+            }
+        });
+    }
+
+    /// Symmetric red-black Gauss-Seidel: pre-smoothing red then black, post-smoothing black
+    /// then red (the adjoint), so the V-cycle stays symmetric.
+    static void smooth(Level& L, int sweeps, bool pre, bool fromZero) {
+        for (int s = 0; s < sweeps; ++s) {
+            const int first = pre ? 0 : 1;
+            relax(L, first, fromZero && s == 0);
+            relax(L, 1 - first, false);
+        }
+    }
+
+    static void restrictTo(Level& L, Level& C) {
+        // b_c = ½ Pᵀ r: gather over the children of the 27 neighbours that face each coarse cell.
+        const auto& taps = restrictionTaps();
+        blockFor(C.A->n, [&](std::size_t a, std::size_t e) {
+            for (std::size_t J = a; J < e; ++J) {
+                Real sum = 0;
+                const std::int32_t* nb = &C.nbr27[27 * J];
+                for (const Tap& t : taps) {
+                    const int K = nb[t.neighbour];
+                    if (K < 0) continue;
+                    const int f = C.children[8 * std::size_t(K) + t.child];
+                    if (f >= 0) sum += t.weight * L.r[f];
+                }
+                // Beyond a wall the prolongation reuses J's own value: the transpose adds those
+                // weights of J's children here.
+                for (int o = 0; o < 8; ++o) {
+                    const int f = C.children[8 * J + o];
+                    if (f < 0) continue;
+                    const Real w = mirrorWeight(nb, o);
+                    if (w != 0) sum += w * L.r[f];
+                }
+                C.b[J] = Real(0.5) * sum;
+            }
+        });
+    }
+
+    static void prolongAdd(Level& L, Level& C) {
+        // x += P e: each fine cell interpolates from its parent and the 7 cells towards it.
+        blockFor(C.A->n, [&](std::size_t a, std::size_t e) {
+            for (std::size_t I = a; I < e; ++I)
+                for (int o = 0; o < 8; ++o) {
+                    const int f = C.children[8 * I + o];
+                    if (f < 0) continue;
+                    const int sx = (o >> 2) ? 1 : -1, sy = ((o >> 1) & 1) ? 1 : -1, sz = (o & 1) ? 1 : -1;
+                    Real v = 0;
+                    for (int q = 0; q < 8; ++q) {
+                        const int ex = q >> 2, ey = (q >> 1) & 1, ez = q & 1;
+                        int K = C.nbr27[27 * I + n27(ex * sx, ey * sy, ez * sz)];
+                        if (K == kMirror) K = int(I);
+                        if (K < 0) continue;
+                        const Real w = Real((ex ? 0.25 : 0.75) * (ey ? 0.25 : 0.75) * (ez ? 0.25 : 0.75));
+                        v += w * C.x[K];
+                    }
+                    L.x[f] += v;
+                }
+        });
+    }
+
+    void vcycle(std::size_t k) {
+        Level& L = levels_[k];
+        const Stencil& A = *L.A;
+        if (k + 1 == levels_.size()) {
+            coarsestSolve(L);
+            return;
+        }
+        smooth(L, kSweeps, true, true);
+        blockFor(A.n, [&](std::size_t a, std::size_t e) {
+            for (std::size_t i = a; i < e; ++i) L.r[i] = Real(double(L.b[i]) - applyRow(A, L.x.data(), i));
+        });
+        Level& C = levels_[k + 1];
+        restrictTo(L, C);
+        vcycle(k + 1);
+        prolongAdd(L, C);
+        smooth(L, kSweeps, false, false);
+    }
+
+    /// Jacobi-PCG to a tight tolerance on the few coarsest unknowns.
+    static void coarsestSolve(Level& L) {
+        const Stencil& A = *L.A;
+        const std::size_t n = A.n;
+        std::vector<double> x(n, 0.0), r(L.b.begin(), L.b.end()), z(n), p(n), q(n);
+        for (std::size_t i = 0; i < n; ++i) z[i] = r[i] * L.inv[i];
+        p = z;
+        double rz = 0.0, bb = 0.0;
+        for (std::size_t i = 0; i < n; ++i) rz += r[i] * z[i], bb += r[i] * r[i];
+        if (bb == 0.0) {
+            std::fill(L.x.begin(), L.x.end(), Real(0));
+            return;
+        }
+        for (int it = 0; it < 2000; ++it) {
+            double pq = 0.0;
+            for (std::size_t i = 0; i < n; ++i) q[i] = applyRow(A, p.data(), i), pq += p[i] * q[i];
+            const double alpha = rz / pq;
+            double rr = 0.0, rzNew = 0.0;
+            for (std::size_t i = 0; i < n; ++i) {
+                x[i] += alpha * p[i];
+                r[i] -= alpha * q[i];
+                z[i] = r[i] * L.inv[i];
+                rr += r[i] * r[i], rzNew += r[i] * z[i];
+            }
+            if (rr <= 1e-20 * bb) break;
+            const double beta = rzNew / rz;
+            rz = rzNew;
+            for (std::size_t i = 0; i < n; ++i) p[i] = z[i] + beta * p[i];
+        }
+        for (std::size_t i = 0; i < n; ++i) L.x[i] = Real(x[i]);
+    }
+
+    std::vector<Level> levels_;
+};
+
 struct SolveResult {
-    std::vector<double> x;
+    Vec x;
     int iterations = 0;
     double residual = 0.0;
 };
 
-/// Jacobi-preconditioned conjugate gradients on A x = b with constant b.
-SolveResult pcg(const Stencil& A, double bValue, const FieldOptions& opt) {
+/// Preconditioned conjugate gradients on A x = b, b constant; `precond(r, z)` computes z = M⁻¹r.
+template <class Precond>
+SolveResult pcg(const Stencil& A, double bValue, const FieldOptions& opt, Precond&& precond) {
     const std::size_t n = A.n;
     SolveResult res;
     res.x.assign(n, 0.0);
-    std::vector<double> r(n, bValue), p(n, 0.0), q(n, 0.0), inv(n);
-    for (std::size_t i = 0; i < n; ++i) inv[i] = 1.0 / A.diag[i];
     const double bnorm = std::sqrt(double(n)) * std::abs(bValue);
     if (n == 0 || bnorm == 0.0) return res;
-
-    double rz = blockSum(n, [&](std::size_t a, std::size_t e) {
-        double s = 0.0;
-        for (std::size_t i = a; i < e; ++i) s += r[i] * r[i] * inv[i];
-        return s;
-    });
-    double beta = 0.0;
+    Vec r(n, bValue), z(n), p(n), q(n);
+    precond(r, z);
+    p = z;
+    double rz = dot(r, z);
     double rel = 1.0;
     int it = 0;
-    for (; it < opt.max_iterations; ++it) {
-        blockFor(n, [&](std::size_t a, std::size_t e) {
-            for (std::size_t i = a; i < e; ++i) p[i] = r[i] * inv[i] + beta * p[i];
-        });
+    while (it < opt.max_iterations) {
         const double pq = blockSum(n, [&](std::size_t a, std::size_t e) {
             double s = 0.0;
             for (std::size_t i = a; i < e; ++i) {
-                const std::int32_t* nb = &A.nbr[6 * i];
-                double v = A.diag[i] * p[i];
-                for (int d = 0; d < 6; ++d)
-                    if (nb[d] >= 0) v -= p[nb[d]];
-                q[i] = v;
-                s += p[i] * v;
+                q[i] = applyRow(A, p.data(), i);
+                s += p[i] * q[i];
             }
             return s;
         });
         const double alpha = rz / pq;
-        double rr = 0.0;
-        const double rzNew = [&] {
-            // Two sums in one pass: r·z for the next step, r·r for the stopping test.
-            const std::size_t nb = (n + kBlock - 1) / kBlock;
-            std::vector<double> pz(nb), pr(nb);
-            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb), [&](const auto& rg) {
-                for (std::size_t b = rg.begin(); b < rg.end(); ++b) {
-                    double sz = 0.0, sr = 0.0;
-                    for (std::size_t i = b * kBlock, e = std::min(n, (b + 1) * kBlock); i < e; ++i) {
-                        res.x[i] += alpha * p[i];
-                        r[i] -= alpha * q[i];
-                        sz += r[i] * r[i] * inv[i];
-                        sr += r[i] * r[i];
-                    }
-                    pz[b] = sz, pr[b] = sr;
-                }
-            });
-            rr = std::accumulate(pr.begin(), pr.end(), 0.0);
-            return std::accumulate(pz.begin(), pz.end(), 0.0);
-        }();
+        const double rr = blockSum(n, [&](std::size_t a, std::size_t e) {
+            double s = 0.0;
+            for (std::size_t i = a; i < e; ++i) {
+                res.x[i] += alpha * p[i];
+                r[i] -= alpha * q[i];
+                s += r[i] * r[i];
+            }
+            return s;
+        });
+        ++it;
         rel = std::sqrt(rr) / bnorm;
-        if (opt.on_iteration && (it % 10 == 0)) opt.on_iteration(it + 1, rel);
-        if (rel <= opt.tolerance) {
-            ++it;
-            break;
-        }
-        beta = rzNew / rz;
+        if (opt.on_iteration) opt.on_iteration(it, rel);
+        if (rel <= opt.tolerance) break;
+        precond(r, z);
+        const double rzNew = dot(r, z);
+        const double beta = rzNew / rz;
         rz = rzNew;
+        blockFor(n, [&](std::size_t a, std::size_t e) {
+            for (std::size_t i = a; i < e; ++i) p[i] = z[i] + beta * p[i];
+        });
     }
     res.iterations = it;
     res.residual = rel;
     return res;
 }
 
-} // namespace
-
-Field solveField(const Voxelization& vox, const FieldOptions& opt) {
+/// The unknowns of one side, and the Neumann box on the outer side (empty on the inner side).
+Domain sideDomain(const Voxelization& vox, const FieldOptions& opt, openvdb::CoordBBox& box) {
     if (!vox.sdf) throw std::invalid_argument("solveField: empty voxelization");
     if (!(vox.rho > 0.0)) throw InputError("shape has no interior (maximal radius 0)");
     if (!(opt.padding >= 0.0)) throw InputError("padding must be non-negative");
     const openvdb::FloatTree& sdf = vox.sdf->tree();
-    const double h = vox.voxel_size;
+    box = openvdb::CoordBBox();
+    if (opt.side == Side::Inner) return innerDomain(sdf);
+    sdf.evalActiveVoxelBoundingBox(box);
+    const openvdb::Coord dim = box.dim();
+    const int pad = int(std::ceil(opt.padding * double(std::max({dim.x(), dim.y(), dim.z()}))));
+    box.expand(pad);
+    return outerDomain(sdf, box);
+}
 
-    Domain dom;
-    if (opt.side == Side::Inner) {
-        dom = innerDomain(sdf);
-    } else {
-        openvdb::CoordBBox box;
-        sdf.evalActiveVoxelBoundingBox(box);
-        const openvdb::Coord dim = box.dim();
-        const int pad = int(std::ceil(opt.padding * double(std::max({dim.x(), dim.y(), dim.z()}))));
-        box.expand(pad);
-        dom = outerDomain(sdf, box);
+} // namespace
+
+PreconditionerCheck checkPreconditioner(const Voxelization& vox, const FieldOptions& opt, int samples) {
+    openvdb::CoordBBox box;
+    const Domain dom = sideDomain(vox, opt, box);
+    const openvdb::FloatTree& sdf = vox.sdf->tree();
+    const Stencil A = assemble(dom, sdf, 0, opt.side, vox.voxel_size, vox.rho);
+    Multigrid mg(dom, A, sdf, opt.side, vox.voxel_size, vox.rho, box);
+    PreconditionerCheck c;
+    c.levels = int(mg.levels());
+    c.min_rayleigh = std::numeric_limits<double>::infinity();
+    std::uint64_t state = 0x9E3779B97F4A7C15ull; // fixed-seed xorshift: reproducible vectors
+    auto next = [&] {
+        state ^= state << 13, state ^= state >> 7, state ^= state << 17;
+        return double(state >> 11) / double(1ull << 53) - 0.5;
+    };
+    for (int k = 0; k < samples; ++k) {
+        Vec u(A.n), v(A.n), Mu(A.n), Mv(A.n);
+        for (auto& x : u) x = next();
+        for (auto& x : v) x = next();
+        mg.apply(u, Mu);
+        mg.apply(v, Mv);
+        const double uMu = dot(u, Mu), vMv = dot(v, Mv);
+        c.asymmetry = std::max(c.asymmetry, std::abs(dot(u, Mv) - dot(v, Mu)) / std::sqrt(std::abs(uMu * vMv)));
+        c.min_rayleigh = std::min({c.min_rayleigh, uMu / dot(u, u), vMv / dot(v, v)});
     }
+    return c;
+}
 
-    const Stencil A = assemble(dom, sdf, opt.side, h, vox.rho);
-    SolveResult s = pcg(A, (h * h) / (vox.rho * vox.rho), opt);
+Field solveField(const Voxelization& vox, const FieldOptions& opt) {
+    openvdb::CoordBBox box; // outer side: the Neumann box
+    const Domain dom = sideDomain(vox, opt, box);
+    const openvdb::FloatTree& sdf = vox.sdf->tree();
+    const double h = vox.voxel_size;
+    const Stencil A = assemble(dom, sdf, 0, opt.side, h, vox.rho);
+    const double b = (h * h) / (vox.rho * vox.rho);
+    SolveResult s;
+    int mgLevels = 1;
+    if (opt.solver == Solver::Multigrid) {
+        Multigrid mg(dom, A, sdf, opt.side, h, vox.rho, box);
+        mgLevels = int(mg.levels());
+        s = pcg(A, b, opt, [&](const Vec& r, Vec& z) { mg.apply(r, z); });
+    } else {
+        Vec inv(A.n);
+        for (std::size_t i = 0; i < A.n; ++i) inv[i] = 1.0 / A.diag[i];
+        s = pcg(A, b, opt, [&](const Vec& r, Vec& z) {
+            blockFor(A.n, [&](std::size_t a, std::size_t e) {
+                for (std::size_t i = a; i < e; ++i) z[i] = r[i] * inv[i];
+            });
+        });
+    }
 
     Field f;
     f.side = opt.side;
@@ -278,6 +781,8 @@ Field solveField(const Voxelization& vox, const FieldOptions& opt) {
     f.active_voxels = dom.size;
     f.iterations = s.iterations;
     f.residual = s.residual;
+    f.solver = opt.solver;
+    f.multigrid_levels = mgLevels;
     f.sdf = vox.sdf;
     f.vmax = s.x.empty() ? 0.0 : *std::max_element(s.x.begin(), s.x.end());
 

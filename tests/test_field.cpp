@@ -98,6 +98,36 @@ TEST_CASE("outer field of a ball follows the exterior closed form") {
     CHECK(worst < 0.03);
 }
 
+TEST_CASE("multigrid-preconditioned CG converges fast and agrees with Jacobi-PCG on both sides") {
+    // A preconditioner that is not symmetric positive definite shows up as stagnation: an
+    // earlier restriction that was not the transpose of the prolongation at the outer box walls
+    // took 504 iterations here instead of 8.
+    VoxelizeOptions vo;
+    vo.target_voxels = 30000;
+    const Voxelization v = voxelize(makeTorus(1.0, 0.4, 64, 32), vo);
+    for (Side side : {Side::Inner, Side::Outer}) {
+        CAPTURE(sideName(side));
+        FieldOptions mg, jac;
+        mg.side = jac.side = side;
+        jac.solver = Solver::Jacobi;
+        const Field a = solveField(v, mg), b = solveField(v, jac);
+        CHECK(a.multigrid_levels >= 3);
+        CHECK(a.iterations <= 15);
+        CHECK(b.iterations > 3 * a.iterations);
+        CHECK(a.residual <= 1e-6);
+        double worst = 0.0;
+        const auto acc = b.density->getConstAccessor();
+        for (auto it = a.density->cbeginValueOn(); it; ++it)
+            worst = std::max(worst, std::abs(double(*it) - double(acc.getValue(it.getCoord()))));
+        CHECK(worst < 1e-4 * a.vmax);
+        // Symmetric (to float rounding) and positive definite, as CG requires.
+        const PreconditionerCheck pc = checkPreconditioner(v, mg);
+        CHECK(pc.levels == a.multigrid_levels);
+        CHECK(pc.asymmetry < 1e-6); // measured 3e-9; the transpose bug above gave 6.5e-5
+        CHECK(pc.min_rayleigh > 0.0);
+    }
+}
+
 TEST_CASE("the field is identical with 1 and 2 threads") {
     VoxelizeOptions o;
     o.target_voxels = 40000;

@@ -22,6 +22,9 @@ namespace topomatch {
 
 enum class Side { Inner, Outer };
 
+/// Preconditioner of the conjugate-gradient solve.
+enum class Solver { Multigrid, Jacobi };
+
 const char* sideName(Side side);
 /// "inner"/"outer" → Side; throws InputError otherwise.
 Side parseSide(const std::string& name);
@@ -31,6 +34,7 @@ struct FieldOptions {
     double padding = 0.5;        ///< outer side: box margin as a fraction of the largest extent
     double tolerance = 1e-6;     ///< relative residual |b - Av| / |b|
     int max_iterations = 20000;
+    Solver solver = Solver::Multigrid;
     /// Called now and then with (iteration, relative residual); may be empty.
     std::function<void(int, double)> on_iteration;
 };
@@ -43,12 +47,25 @@ struct Field {
     std::size_t active_voxels = 0;  ///< unknowns of the solve (voxels of the domain)
     int iterations = 0;
     double residual = 0.0;          ///< final relative residual
+    Solver solver = Solver::Multigrid;
+    int multigrid_levels = 1;       ///< levels of the multigrid hierarchy (1 for Jacobi)
     openvdb::FloatGrid::Ptr sdf;    ///< the level set of the input (shared with the Voxelization)
     openvdb::FloatGrid::Ptr density;///< v on the domain voxels, background 0, GRID_FOG_VOLUME
 };
 
 /// Solves the field on one side of the voxelized shape.
 Field solveField(const Voxelization& vox, const FieldOptions& options = {});
+
+/// What checkPreconditioner() measures of the multigrid V-cycle M on random vectors u, v.
+struct PreconditionerCheck {
+    double asymmetry = 0.0;      ///< max |u·Mv − v·Mu| / sqrt(u·Mu · v·Mv); 0 for symmetric M
+    double min_rayleigh = 0.0;   ///< min u·Mu / u·u; > 0 for positive definite M
+    int levels = 0;
+};
+
+/// Diagnostic for tests and benchmarks: CG needs a symmetric positive definite preconditioner,
+/// and a defect there shows only as slow convergence on some grids.
+PreconditionerCheck checkPreconditioner(const Voxelization& vox, const FieldOptions& options, int samples = 4);
 
 /// Writes FIELD.vdb: grids `sdf` (level set) and `density` (v, fog volume), with metadata
 /// rho, vmax, side, voxel_size (on the file and on the density grid). Atomic.

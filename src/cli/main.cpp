@@ -36,7 +36,7 @@ void addCommon(CLI::App* cmd, Common& c) {
 }
 
 struct FieldArgs {
-    std::string mesh, output, side = "inner";
+    std::string mesh, output, side = "inner", solver = "multigrid";
     long long voxels = 500000;
     double voxelSize = 0.0, padding = 0.25, tolerance = 1e-6;
 };
@@ -75,6 +75,7 @@ int runField(const FieldArgs& a, const Common& c) {
     fo.side = side;
     fo.padding = a.padding;
     fo.tolerance = a.tolerance;
+    fo.solver = a.solver == "jacobi" ? Solver::Jacobi : Solver::Multigrid;
     fo.on_iteration = [&](int it, double r) {
         char buf[64];
         std::snprintf(buf, sizeof buf, "iteration %d, residual %.1e", it, r);
@@ -182,6 +183,8 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.0, 4.0));
     field->add_option("--tolerance", fa.tolerance, "relative residual of the solve (default 1e-6)")
         ->check(CLI::Range(1e-14, 1e-1));
+    field->add_option("--solver", fa.solver, "CG preconditioner: multigrid (default) or jacobi")
+        ->check(CLI::IsMember({"multigrid", "jacobi"}));
     addCommon(field, common);
 
     LevelsArgs la;

@@ -10,7 +10,8 @@ Json fieldReport(const Field& f, const Voxelization& vox) {
     j["interior_voxels"] = vox.interior_voxels;
     j["rho"] = f.rho;
     j["vmax"] = f.vmax;
-    j["solver"] = "jacobi-pcg";
+    j["solver"] = f.solver == Solver::Multigrid ? "multigrid-pcg" : "jacobi-pcg";
+    j["multigrid_levels"] = f.multigrid_levels;
     j["iterations"] = f.iterations;
     j["residual"] = f.residual;
     j["capped_holes"] = vox.capped_holes;
