@@ -23,12 +23,6 @@ struct UnionFind {
     }
 };
 
-/// Undirected edge key, smaller index first.
-inline std::uint64_t edgeKey(int a, int b) {
-    if (a > b) std::swap(a, b);
-    return (std::uint64_t(std::uint32_t(a)) << 32) | std::uint32_t(b);
-}
-
 /// Vertex → incident faces, compressed rows.
 struct VertexFaces {
     std::vector<int> start, faces;

@@ -28,6 +28,9 @@ TEST_CASE("field and levels on the shipped torus report genus 1 and valid JSON")
     CHECK(f["residual"].get<double>() <= 1e-6);
     CHECK(f["rho"].get<double>() == doctest::Approx(0.35).epsilon(0.05));
     for (const char* k : {"voxel_size", "vmax", "iterations", "seconds"}) CHECK(f.contains(k));
+    CHECK(f["input"]["boundary_edges"] == 0);
+    CHECK(f["input"]["components"] == 1);
+    CHECK(f["input"]["genus"] == 1);
 
     const std::string out = dir / "levels";
     std::filesystem::create_directory(out);

@@ -56,7 +56,10 @@ int runField(const FieldArgs& a, const Common& c) {
     Progress p(c.quiet);
     p.begin("read");
     const Mesh mesh = readMesh(a.mesh);
-    p.end(std::to_string(mesh.vertices.size()) + " vertices, " + std::to_string(mesh.faces.size()) + " faces");
+    const Topology topo = analyzeTopology(mesh);
+    p.end(std::to_string(mesh.vertices.size()) + " vertices, " + std::to_string(mesh.faces.size()) + " faces, " +
+          std::to_string(topo.boundary_edges) + " boundary edges, " + std::to_string(topo.components) +
+          " component(s)");
 
     p.begin("voxelize");
     VoxelizeOptions vo;
@@ -93,17 +96,28 @@ int runField(const FieldArgs& a, const Common& c) {
     if (!c.json.empty()) {
         Json j;
         j["command"] = "field";
-        j["input"] = {{"file", a.mesh}, {"vertices", mesh.vertices.size()}, {"faces", mesh.faces.size()}};
+        j["input"] = {{"file", a.mesh},
+                      {"vertices", mesh.vertices.size()},
+                      {"faces", mesh.faces.size()},
+                      {"boundary_edges", topo.boundary_edges},
+                      {"nonmanifold_edges", topo.nonmanifold_edges},
+                      {"components", topo.components},
+                      {"closed_manifold", topo.closed_manifold},
+                      {"genus", topo.closed_manifold && topo.components == 1 ? Json(topo.genus) : Json(nullptr)}};
         const Json report = cli::fieldReport(field, vox);
         for (auto it = report.begin(); it != report.end(); ++it) j[it.key()] = it.value();
         j["seconds"] = cli::stageSeconds(p);
         j["peak_memory_mib"] = peakMemoryMiB();
         writeTextFile(c.json, j.dump(2) + "\n");
     }
-    if (!c.quiet)
+    if (!c.quiet) {
+        if (vox.capped_holes > 0)
+            std::printf("%s: open mesh (%zu boundary edges): %zu hole(s) capped before voxelizing\n", a.mesh.c_str(),
+                        topo.boundary_edges, vox.capped_holes);
         std::printf("%s: %s field on %zu voxels (h = %.6g), rho = %.6g, vmax = %.6g, %d iterations\n",
                     a.output.c_str(), sideName(field.side), field.active_voxels, field.voxel_size, field.rho,
                     field.vmax, field.iterations);
+    }
     return 0;
 }
 
