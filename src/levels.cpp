@@ -8,6 +8,7 @@
 #include <tbb/parallel_for.h>
 
 #include <cmath>
+#include <mutex>
 
 namespace topomatch {
 
@@ -107,6 +108,8 @@ LevelSweep sweepLevels(const Field& field, const LevelOptions& opt) {
     LevelSweep sweep;
     sweep.levels.resize(ts.size());
     if (opt.keep_surfaces) sweep.surfaces.resize(ts.size());
+    std::mutex progress;
+    std::size_t done = 0;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ts.size(), 1), [&](const auto& r) {
         for (std::size_t k = r.begin(); k < r.end(); ++k) {
             LevelInfo& info = sweep.levels[k];
@@ -120,6 +123,10 @@ LevelSweep sweepLevels(const Field& field, const LevelOptions& opt) {
             info.manifold = topo.closed_manifold;
             info.genus = topo.genus;
             if (opt.keep_surfaces) sweep.surfaces[k] = std::move(m);
+            if (opt.on_level) {
+                std::lock_guard<std::mutex> lock(progress);
+                opt.on_level(++done, ts.size());
+            }
         }
     });
     return sweep;

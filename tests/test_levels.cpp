@@ -21,6 +21,12 @@ Field fieldOf(const Mesh& m, Side side, std::size_t voxels, double padding = 0.2
     return solveField(voxelize(m, vo), fo);
 }
 
+LevelOptions every(double step) {
+    LevelOptions o;
+    o.step = step;
+    return o;
+}
+
 /// Genus of the first level above t = 0, asserting it is a closed manifold.
 int firstLevelGenus(const Mesh& m) {
     const Field f = fieldOf(m, Side::Inner, 60000);
@@ -88,7 +94,7 @@ TEST_CASE("deflation separates a figure whose hands are glued to its hips") {
         {V(-0.2, 0, 1.4), V(-0.42, 0, 1.1), 0.07},  {V(0.2, 0, 1.4), V(0.42, 0, 1.1), 0.07},
         {V(-0.42, 0, 1.1), V(-0.26, 0, 0.8), 0.055}, {V(0.42, 0, 1.1), V(0.26, 0, 0.8), 0.055}};
     const Field f = fieldOf(makeCapsuleUnion(caps, 0.012), Side::Inner, 80000);
-    const LevelSweep s = sweepLevels(f, {0.05, false});
+    const LevelSweep s = sweepLevels(f, every(0.05));
     REQUIRE(s.levels.size() == 21);
     CHECK(s.levels[0].manifold);
     CHECK(s.levels[0].genus == 2);
@@ -110,7 +116,7 @@ TEST_CASE("inflation rejoins a ring cut open by a narrow gap") {
     const Mesh c = meshImplicit(f, Eigen::Vector3d(-1.4, -1.4, -0.4), Eigen::Vector3d(1.4, 1.4, 0.4), 0.02);
     CHECK(analyzeTopology(c).genus == 0);
     const Field o = fieldOf(c, Side::Outer, 30000);
-    const LevelSweep s = sweepLevels(o, {0.05, false});
+    const LevelSweep s = sweepLevels(o, every(0.05));
     CHECK(s.levels[0].genus == 0);
     bool genus1 = false;
     for (const auto& l : s.levels) genus1 = genus1 || (l.manifold && l.genus == 1);

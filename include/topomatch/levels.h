@@ -14,6 +14,7 @@
 #include "topomatch/field.h"
 #include "topomatch/mesh.h"
 
+#include <functional>
 #include <vector>
 
 namespace topomatch {
@@ -38,6 +39,8 @@ struct LevelInfo {
 struct LevelOptions {
     double step = 0.01;
     bool keep_surfaces = false;    ///< fill LevelSweep::surfaces
+    /// Called after each level with (levels done, total), from worker threads one at a time.
+    std::function<void(std::size_t, std::size_t)> on_level;
 };
 
 struct LevelSweep {

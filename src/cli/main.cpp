@@ -138,6 +138,9 @@ int runLevels(const LevelsArgs& a, const Common& c) {
     LevelOptions lo;
     lo.step = a.step;
     lo.keep_surfaces = !a.outDir.empty();
+    lo.on_level = [&](std::size_t done, std::size_t total) {
+        p.update("level " + std::to_string(done) + "/" + std::to_string(total));
+    };
     const LevelSweep sweep = sweepLevels(field, lo);
     p.end(std::to_string(sweep.levels.size()) + " levels");
 
