@@ -5,6 +5,8 @@
 #include <OpenMesh/Core/IO/importer/BaseImporter.hh>
 
 #include <algorithm>
+#include <atomic>
+#include <csignal>
 #include <charconv>
 #include <iterator>
 #include <string_view>
@@ -388,19 +390,62 @@ void requireParentDirectory(const std::string& path) {
         throw InputError(path + ": output directory '" + parent.string() + "' does not exist");
 }
 
+namespace {
+
+/// Temporary files being written, for the signal handler: fixed slots of plain char arrays,
+/// claimed with atomics, so that the handler only reads memory and calls unlink().
+constexpr int kSlots = 64;
+char gTmpPath[kSlots][4096];
+std::atomic<bool> gTmpUsed[kSlots];
+
+int claimSlot(const std::string& tmp) {
+    if (tmp.size() >= sizeof gTmpPath[0]) return -1;
+    for (int i = 0; i < kSlots; ++i) {
+        bool expected = false;
+        if (gTmpUsed[i].compare_exchange_strong(expected, true)) {
+            std::memcpy(gTmpPath[i], tmp.c_str(), tmp.size() + 1);
+            return i;
+        }
+    }
+    return -1; // more concurrent writes than slots: still correct, just not cleaned on a signal
+}
+
+void releaseSlot(int i) {
+    if (i >= 0) gTmpUsed[i].store(false);
+}
+
+extern "C" void removeTemporariesAndExit(int sig) {
+    for (int i = 0; i < kSlots; ++i)
+        if (gTmpUsed[i].load()) ::unlink(gTmpPath[i]);
+    ::_exit(128 + sig);
+}
+
+} // namespace
+
+void removeTemporariesOnSignal() {
+    struct sigaction sa {};
+    sa.sa_handler = removeTemporariesAndExit;
+    sigemptyset(&sa.sa_mask);
+    ::sigaction(SIGINT, &sa, nullptr);
+    ::sigaction(SIGTERM, &sa, nullptr);
+}
+
 void writeAtomically(const std::string& path, const std::function<void(const std::string&)>& fill) {
     requireParentDirectory(path);
     const fs::path target(path);
     const std::string tmp = (target.parent_path() / ("." + target.filename().string() + ".tmp" +
                                                      std::to_string(::getpid()))).string();
+    const int slot = claimSlot(tmp);
     try {
         fill(tmp);
         fs::rename(tmp, target);
     } catch (...) {
         std::error_code ec;
         fs::remove(tmp, ec);
+        releaseSlot(slot);
         throw;
     }
+    releaseSlot(slot);
 }
 
 void writeTextFile(const std::string& path, const std::string& text) {

@@ -49,6 +49,37 @@ TEST_CASE("field and levels on the shipped torus report genus 1 and valid JSON")
     CHECK(files == 11);
 }
 
+TEST_CASE("field and levels give the same numbers with 1 and 2 threads") {
+    TempDir dir;
+    nlohmann::json reports[2];
+    for (int t = 1; t <= 2; ++t) {
+        const std::string vdb = dir / ("f" + std::to_string(t) + ".vdb"), lj = dir / ("l" + std::to_string(t) + ".json"),
+                          fj = dir / ("f" + std::to_string(t) + ".json");
+        REQUIRE(runCli("field " + kData + "/double_torus.off --voxels 30000 -q --threads " + std::to_string(t) +
+                           " -o " + vdb + " --json " + fj,
+                       dir)
+                    .code == 0);
+        REQUIRE(runCli("levels " + vdb + " --step 0.05 -q --threads " + std::to_string(t) + " --json " + lj, dir).code ==
+                0);
+        auto f = readJson(fj), l = readJson(lj);
+        for (auto* j : {&f, &l}) j->erase("seconds"), j->erase("peak_memory_mib"), j->erase("field"), (*j)["input"] = 0;
+        reports[t - 1] = {{"field", f}, {"levels", l}};
+    }
+    CHECK(reports[0].dump() == reports[1].dump());
+    CHECK(reports[0]["levels"]["levels"][1]["genus"] == 2);
+}
+
+TEST_CASE("an interrupted run leaves no output and no temporary file") {
+    TempDir dir;
+    // 8M voxels take seconds: interrupt during the work, well before the rename.
+    const std::string cmd = std::string(TOPOMATCH_CLI) + " field " + kData + "/sphere.off --voxels 8000000 -q -o " +
+                            (dir / "big.vdb") + " >/dev/null 2>&1 & pid=$!; sleep 1.5; kill -INT $pid; wait $pid; echo $? >" +
+                            (dir / "rc");
+    REQUIRE(std::system(cmd.c_str()) == 0);
+    CHECK(testutil::readFile(dir / "rc") == "130\n");
+    CHECK(dir.fileCount() == 1); // just the rc file
+}
+
 TEST_CASE("outer field through the CLI") {
     TempDir dir;
     const auto r = runCli("field " + kData + "/sphere.off --side outer --voxels 5000 --padding 0.5 -q -o " +

@@ -7,6 +7,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <csignal>
 
 using namespace topomatch;
 using testutil::TempDir;
@@ -138,4 +139,24 @@ TEST_CASE("atomic writes leave nothing behind on failure") {
     CHECK(testutil::readFile(target) == "done\n");
     CHECK(dir.fileCount() == 1);
     CHECK_THROWS_AS(writeTextFile(dir / "no/such/dir/x.txt", "x"), InputError);
+}
+
+TEST_CASE("a signal during a write removes the temporary file") {
+    TempDir dir;
+    const std::string target = dir / "out.txt";
+    const pid_t pid = ::fork();
+    REQUIRE(pid >= 0);
+    if (pid == 0) {
+        removeTemporariesOnSignal();
+        writeAtomically(target, [](const std::string& tmp) {
+            std::ofstream(tmp) << "half";
+            std::raise(SIGINT);
+        });
+        ::_exit(0); // not reached
+    }
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    CHECK(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 130);
+    CHECK(dir.fileCount() == 0);
 }

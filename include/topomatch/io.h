@@ -38,6 +38,10 @@ void writeMesh(const std::string& path, const Mesh& mesh,
 /// temporary is renamed to `path`, on any exception it is removed and the exception rethrown.
 void writeAtomically(const std::string& path, const std::function<void(const std::string& tmp)>& fill);
 
+/// Makes SIGINT and SIGTERM remove the temporary files of writes in progress before the
+/// process exits (code 130 / 143): an interrupted run leaves no partial output behind.
+void removeTemporariesOnSignal();
+
 /// Writes text atomically.
 void writeTextFile(const std::string& path, const std::string& text);
 

@@ -225,6 +225,7 @@ int main(int argc, char** argv) {
         return 2;
     }
 
+    removeTemporariesOnSignal();
     std::unique_ptr<tbb::global_control> threads;
     if (common.threads > 0)
         threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
