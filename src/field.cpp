@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <fstream>
 #include <sys/mman.h>
 #include <cstdio>
 #include <limits>
@@ -18,6 +19,17 @@
 #include <numeric>
 
 namespace topomatch {
+
+std::size_t availableMemory() {
+    std::ifstream in("/proc/meminfo");
+    std::string key;
+    std::size_t kb = 0;
+    while (in >> key >> kb) {
+        if (key == "MemAvailable:") return kb * 1024;
+        in.ignore(256, '\n');
+    }
+    return 0;
+}
 
 const char* sideName(Side side) { return side == Side::Inner ? "inner" : "outer"; }
 
@@ -714,11 +726,26 @@ Domain sideDomain(const Voxelization& vox, const FieldOptions& opt, openvdb::Coo
     if (!(opt.padding >= 0.0)) throw InputError("padding must be non-negative");
     const openvdb::FloatTree& sdf = vox.sdf->tree();
     box = openvdb::CoordBBox();
-    if (opt.side == Side::Inner) return innerDomain(sdf);
+    auto require = [&](double unknowns) {
+        const double bytes = unknowns * double(kFieldBytesPerVoxel);
+        if (opt.max_memory > 0 && bytes > double(opt.max_memory)) {
+            char msg[256];
+            std::snprintf(msg, sizeof msg,
+                          "the %s field needs about %.3g GB for %.3gM voxels, more than the %.3g GB allowed "
+                          "(use fewer --voxels, a smaller --padding, or raise --max-memory)",
+                          sideName(opt.side), bytes / 1e9, unknowns / 1e6, double(opt.max_memory) / 1e9);
+            throw InputError(msg);
+        }
+    };
+    if (opt.side == Side::Inner) {
+        require(double(vox.interior_voxels));
+        return innerDomain(sdf);
+    }
     sdf.evalActiveVoxelBoundingBox(box);
     const openvdb::Coord dim = box.dim();
     const int pad = int(std::ceil(opt.padding * double(std::max({dim.x(), dim.y(), dim.z()}))));
     box.expand(pad);
+    require(double(box.volume()) - double(vox.interior_voxels));
     return outerDomain(sdf, box);
 }
 

@@ -8,6 +8,7 @@
 #include <tbb/parallel_reduce.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 namespace topomatch {
@@ -96,6 +97,18 @@ Voxelization voxelize(const Mesh& input, const VoxelizeOptions& opt) {
             if (c0.interior == 0 || -c0.minValue < 1.5 * h0)
                 throw InputError("mesh encloses no volume (flat, or thinner than 1/100 of its size)");
             h = std::cbrt(double(c0.interior) * h0 * h0 * h0 / double(opt.target_voxels));
+        }
+    }
+    if (opt.max_memory > 0) {
+        const double expected = fixedSize ? out.mesh_volume / (h * h * h) : double(opt.target_voxels);
+        const double bytes = expected * double(kVoxelizeBytesPerVoxel);
+        if (bytes > double(opt.max_memory)) {
+            char msg[200];
+            std::snprintf(msg, sizeof msg,
+                          "voxelizing needs about %.3g GB for %.3gM interior voxels, more than the %.3g GB allowed "
+                          "(use fewer --voxels or raise --max-memory)",
+                          bytes / 1e9, expected / 1e6, double(opt.max_memory) / 1e9);
+            throw InputError(msg);
         }
     }
     if (extent / h > 8192.0)

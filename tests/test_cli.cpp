@@ -109,6 +109,8 @@ TEST_CASE("bad input and usage exit with 2, one line on stderr, no output file")
         "field " + torus + " -o " + out + " --voxels -5",
         "field " + torus + " -o " + out + " --voxels 1000 --voxel-size 0.1",
         "field " + torus + " -o " + dir / "out.txt",
+        "field " + torus + " -o " + out + " --side outer --padding 3 --max-memory 0.05",
+        "field " + torus + " -o " + out + " --voxels 100000000 --max-memory 1",
         "levels " + dir / "junk.vdb",
         "levels " + dir / "missing.vdb",
         "levels " + dir / "junk.vdb" + " --step 0",

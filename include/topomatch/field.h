@@ -35,9 +35,19 @@ struct FieldOptions {
     double tolerance = 1e-6;     ///< relative residual |b - Av| / |b|
     int max_iterations = 20000;
     Solver solver = Solver::Multigrid;
+    /// Refuse (InputError) before allocating when the solve would need more than this many
+    /// bytes (estimated at kFieldBytesPerVoxel per unknown); 0 = no limit.
+    std::size_t max_memory = 0;
     /// Called now and then with (iteration, relative residual); may be empty.
     std::function<void(int, double)> on_iteration;
 };
+
+/// Peak memory of the field stage per unknown, measured: 122–137 B on the ball (8M inner),
+/// teapot 379 (8.9M outer) and woman 16 (37.6M outer); rounded up.
+constexpr std::size_t kFieldBytesPerVoxel = 150;
+
+/// Memory this machine can still give: MemAvailable of /proc/meminfo (0 if unknown).
+std::size_t availableMemory();
 
 struct Field {
     Side side = Side::Inner;

@@ -29,7 +29,13 @@ struct VoxelizeOptions {
     std::size_t target_voxels = 500000; ///< interior voxels wanted when voxel_size is 0
     int exterior_band = 3;              ///< voxels of distance kept outside the surface
     bool cap_holes = true;              ///< close boundary loops before voxelizing
+    /// Refuse (InputError) before voxelizing when about kVoxelizeBytesPerVoxel per interior
+    /// voxel would exceed this many bytes; 0 = no limit.
+    std::size_t max_memory = 0;
 };
+
+/// Peak memory of voxelizing per interior voxel, rounded up from the 8M-voxel ball (~60 B).
+constexpr std::size_t kVoxelizeBytesPerVoxel = 80;
 
 struct Voxelization {
     openvdb::FloatGrid::Ptr sdf;        ///< level set, interior filled with true distances

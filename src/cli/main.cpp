@@ -39,6 +39,7 @@ struct FieldArgs {
     std::string mesh, output, side = "inner", solver = "multigrid";
     long long voxels = 500000;
     double voxelSize = 0.0, padding = 0.25, tolerance = 1e-6;
+    double maxMemoryGB = 0.0; // 0: 90% of what the machine has available
 };
 
 struct LevelsArgs {
@@ -65,6 +66,9 @@ int runField(const FieldArgs& a, const Common& c) {
     VoxelizeOptions vo;
     vo.voxel_size = a.voxelSize;
     vo.target_voxels = std::size_t(a.voxels);
+    const std::size_t maxMemory = a.maxMemoryGB > 0.0 ? std::size_t(a.maxMemoryGB * 1e9)
+                                                      : std::size_t(0.9 * double(availableMemory()));
+    vo.max_memory = maxMemory;
     Voxelization vox;
     try {
         vox = voxelize(mesh, vo);
@@ -79,12 +83,18 @@ int runField(const FieldArgs& a, const Common& c) {
     fo.padding = a.padding;
     fo.tolerance = a.tolerance;
     fo.solver = a.solver == "jacobi" ? Solver::Jacobi : Solver::Multigrid;
+    fo.max_memory = maxMemory;
     fo.on_iteration = [&](int it, double r) {
         char buf[64];
         std::snprintf(buf, sizeof buf, "iteration %d, residual %.1e", it, r);
         p.update(buf);
     };
-    const Field field = solveField(vox, fo);
+    Field field;
+    try {
+        field = solveField(vox, fo);
+    } catch (const InputError& e) {
+        throw InputError(a.mesh + ": " + e.what());
+    }
     p.end(std::to_string(field.active_voxels) + " voxels, " + std::to_string(field.iterations) + " iterations");
     if (!(field.residual <= a.tolerance))
         throw std::runtime_error("the solver did not reach the tolerance (residual " + std::to_string(field.residual) + ")");
@@ -200,6 +210,8 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.0, 4.0));
     field->add_option("--tolerance", fa.tolerance, "relative residual of the solve (default 1e-6)")
         ->check(CLI::Range(1e-14, 1e-1));
+    field->add_option("--max-memory", fa.maxMemoryGB, "refuse jobs estimated above this many GB (default: 90% of available)")
+        ->check(CLI::PositiveNumber);
     field->add_option("--solver", fa.solver, "CG preconditioner: multigrid (default) or jacobi")
         ->check(CLI::IsMember({"multigrid", "jacobi"}));
     addCommon(field, common);
