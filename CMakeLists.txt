@@ -27,6 +27,7 @@ find_package(OpenVDB REQUIRED)
 set(TM_WARNINGS -Wall -Wextra -Wno-maybe-uninitialized)
 
 add_library(topomatch STATIC
+  src/assignment.cpp
   src/mesh.cpp
   src/io.cpp
   src/voxelize.cpp

@@ -3,6 +3,7 @@ include(doctest)
 
 add_executable(topomatch_tests
   main.cpp
+  test_assignment.cpp
   test_mesh.cpp
   test_io.cpp
   test_voxelize.cpp
