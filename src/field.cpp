@@ -3,20 +3,19 @@
 #include "topomatch/io.h"
 
 #include <openvdb/tools/Interpolation.h>
-#include <openvdb/tree/LeafManager.h>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
-#include <sys/mman.h>
-#include <cstdio>
 #include <limits>
 #include <memory>
-#include <cmath>
 #include <numeric>
+#include <sys/mman.h>
 
 namespace topomatch {
 
@@ -311,9 +310,11 @@ double dot(const Vec& a, const Vec& b) {
 /// Geometric multigrid V-cycle, used as the preconditioner of CG. Level k+1 has one cell per
 /// 2×2×2 cells of level k (all parents of level-k cells), its operator re-discretised with φ
 /// sampled at the coarse centres. Prolongation P is cell-centred trilinear; restriction is
-/// ½Pᵀ (the factor makes the re-discretised h²-scaled coarse operator match PᵀAP), so with
-/// symmetric damped-Jacobi smoothing the V-cycle is a symmetric positive definite operator.
-/// Both transfers are gathers, which keeps every result independent of the thread count.
+/// ½Pᵀ (the factor makes the re-discretised h²-scaled coarse operator match PᵀAP); beyond a
+/// Neumann wall P extends the cell's own value and R carries the same weights back. With
+/// red-black Gauss-Seidel before (red, black) and after (black, red) the coarse correction the
+/// V-cycle is symmetric positive definite (checkPreconditioner() measures it). Both transfers
+/// are gathers, which keeps every result independent of the thread count.
 class Multigrid {
 public:
     /// `box`: the finest level's box on the outer side (Neumann walls), empty on the inner side.
