@@ -32,6 +32,7 @@ add_library(topomatch STATIC
   src/io.cpp
   src/voxelize.cpp
   src/field.cpp
+  src/geodesic.cpp
   src/levels.cpp
   src/shapes.cpp
   src/progress.cpp)

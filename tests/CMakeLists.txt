@@ -8,6 +8,7 @@ add_executable(topomatch_tests
   test_io.cpp
   test_voxelize.cpp
   test_field.cpp
+  test_geodesic.cpp
   test_levels.cpp
   test_cli.cpp)
 target_link_libraries(topomatch_tests PRIVATE topomatch doctest::doctest)
