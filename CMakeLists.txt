@@ -34,6 +34,7 @@ add_library(topomatch STATIC
   src/field.cpp
   src/geodesic.cpp
   src/levels.cpp
+  src/sampling.cpp
   src/shapes.cpp
   src/progress.cpp)
 target_include_directories(topomatch PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

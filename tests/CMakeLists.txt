@@ -6,6 +6,7 @@ add_executable(topomatch_tests
   test_assignment.cpp
   test_mesh.cpp
   test_io.cpp
+  test_sampling.cpp
   test_voxelize.cpp
   test_field.cpp
   test_geodesic.cpp

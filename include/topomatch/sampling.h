@@ -1,0 +1,34 @@
+// topomatch/sampling.h — evenly spaced samples by geodesic farthest-point sampling (DESIGN §4.1).
+//
+// farthestPointSamples() picks N vertices: the first is the vertex farthest from vertex 0 (a
+// deterministic start independent of the vertex order's accidents), then each next one is
+// the vertex farthest from those chosen (ties to the lowest index), with fast-marching
+// distances updated only where the new sample is closer. The sampling radius r is the
+// distance of the last pick from the ones before it: every vertex lies within r of a sample
+// and the samples are at least r apart (geodesically). defaultSampleCount() follows the paper:
+// 80 samples for meshes up to 12.5K vertices, 280 from 20K, linear in between.
+//
+//   topomatch::Samples s = topomatch::farthestPointSamples(mesh, 80);
+//   // s.vertices: 80 vertex ids, s.radius: the spacing reached
+#pragma once
+
+#include "topomatch/geodesic.h"
+
+#include <vector>
+
+namespace topomatch {
+
+struct Samples {
+    std::vector<int> vertices;
+    double radius = 0.0;           ///< geodesic spacing reached (see above)
+    std::vector<double> distance;  ///< distance of every vertex to its nearest sample
+};
+
+/// The paper's sample count for a mesh of `vertices` vertices.
+int defaultSampleCount(std::size_t vertices);
+
+/// N samples (fewer if the mesh has fewer reachable vertices).
+Samples farthestPointSamples(const Mesh& mesh, int count);
+Samples farthestPointSamples(const GeodesicSolver& solver, std::size_t vertexCount, int count);
+
+} // namespace topomatch
