@@ -9,14 +9,7 @@
 namespace topomatch {
 
 GeodesicSolver::GeodesicSolver(const Mesh& mesh, Method method)
-    : mesh_(mesh), method_(method), faceStart_(mesh.vertices.size() + 1, 0) {
-    for (const auto& t : mesh_.faces)
-        for (int v : t) ++faceStart_[v + 1];
-    for (std::size_t v = 0; v < mesh_.vertices.size(); ++v) faceStart_[v + 1] += faceStart_[v];
-    vertexFaces_.resize(faceStart_.back());
-    std::vector<int> fill(faceStart_.begin(), faceStart_.end() - 1);
-    for (int f = 0; f < int(mesh_.faces.size()); ++f)
-        for (int v : mesh_.faces[f]) vertexFaces_[fill[v]++] = f;
+    : mesh_(mesh), method_(method), adjacency_(mesh) {
     double total = 0.0;
     for (const auto& t : mesh_.faces)
         for (int k = 0; k < 3; ++k) total += (mesh_.vertices[t[k]] - mesh_.vertices[t[(k + 1) % 3]]).norm();
@@ -82,8 +75,8 @@ void GeodesicSolver::march(std::vector<double>& d, const std::vector<int>& sourc
             if (dv >= d[v] + slack_) continue;
             d[v] = std::min(d[v], dv);
         }
-        for (int k = faceStart_[v]; k < faceStart_[v + 1]; ++k) {
-            const auto& t = mesh_.faces[vertexFaces_[k]];
+        for (int k = adjacency_.start[v]; k < adjacency_.start[v + 1]; ++k) {
+            const auto& t = mesh_.faces[adjacency_.faces[k]];
             for (int w : t) {
                 if (w == v || accepted[w]) continue;
                 const int u = t[0] != v && t[0] != w ? t[0] : t[1] != v && t[1] != w ? t[1] : t[2];

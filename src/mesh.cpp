@@ -23,20 +23,6 @@ struct UnionFind {
     }
 };
 
-/// Vertex → incident faces, compressed rows.
-struct VertexFaces {
-    std::vector<int> start, faces;
-    explicit VertexFaces(const Mesh& mesh) : start(mesh.vertices.size() + 1, 0) {
-        for (const auto& t : mesh.faces)
-            for (int v : t) ++start[v + 1];
-        for (std::size_t v = 0; v < mesh.vertices.size(); ++v) start[v + 1] += start[v];
-        faces.resize(start.back());
-        std::vector<int> fill(start.begin(), start.end() - 1);
-        for (int f = 0; f < int(mesh.faces.size()); ++f)
-            for (int v : mesh.faces[f]) faces[fill[v]++] = f;
-    }
-};
-
 /// Small scratch array on the stack, growing onto the heap for rare high-valence vertices.
 template <class T, int N = 64>
 struct Scratch {
@@ -50,6 +36,16 @@ struct Scratch {
 };
 
 } // namespace
+
+VertexFaces::VertexFaces(const Mesh& mesh) : start(mesh.vertices.size() + 1, 0) {
+    for (const auto& t : mesh.faces)
+        for (int v : t) ++start[v + 1];
+    for (std::size_t v = 0; v < mesh.vertices.size(); ++v) start[v + 1] += start[v];
+    faces.resize(start.back());
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (int f = 0; f < int(mesh.faces.size()); ++f)
+        for (int v : mesh.faces[f]) faces[fill[v]++] = f;
+}
 
 std::vector<int> faceComponents(const Mesh& mesh, int* count) {
     UnionFind uf(mesh.vertices.size());

@@ -41,7 +41,7 @@ private:
     Mesh mesh_;
     Method method_;
     double slack_ = 0.0; // pruning band: two mean edge lengths
-    std::vector<int> faceStart_, vertexFaces_; // vertex → incident faces
+    VertexFaces adjacency_;
 };
 
 } // namespace topomatch

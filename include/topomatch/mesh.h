@@ -38,6 +38,13 @@ struct Topology {
     int genus = -1;                    ///< (2 - euler)/2 when closed_manifold and connected, else -1
 };
 
+/// Vertex → incident faces in compressed rows: the faces of vertex v are
+/// faces[start[v]] … faces[start[v+1] − 1].
+struct VertexFaces {
+    std::vector<int> start, faces;
+    explicit VertexFaces(const Mesh& mesh);
+};
+
 /// Edge/vertex/component counts, manifoldness and genus.
 Topology analyzeTopology(const Mesh& mesh);
 
