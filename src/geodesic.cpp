@@ -1,94 +1,266 @@
 // Fast marching on triangle meshes with planar unfolding, and edge Dijkstra for comparison.
 #include "topomatch/geodesic.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
-#include <queue>
 #include <stdexcept>
 
 namespace topomatch {
 
-GeodesicSolver::GeodesicSolver(const Mesh& mesh, Method method)
-    : mesh_(mesh), method_(method), adjacency_(mesh) {
-    double total = 0.0;
-    for (const auto& t : mesh_.faces)
-        for (int k = 0; k < 3; ++k) total += (mesh_.vertices[t[k]] - mesh_.vertices[t[(k + 1) % 3]]).norm();
-    slack_ = mesh_.faces.empty() ? 0.0 : 2.0 * total / double(3 * mesh_.faces.size());
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+} // namespace
+
+/// Per-query state, reset lazily by generation stamps so local queries cost what they visit.
+struct GeodesicSolver::Scratch {
+    struct State {
+        double dist = kInf;
+        unsigned seen = 0, done = 0; // generation stamps: valid / accepted in this query
+    };
+    std::vector<State> state;
+    std::vector<std::uint64_t> heap; // 4-ary min-heap of (float distance bits, vertex)
+    unsigned gen = 0;
+    void begin(std::size_t n) {
+        if (state.size() != n) state.assign(n, State{}), gen = 0;
+        if (++gen == 0) state.assign(n, State{}), gen = 1;
+        heap.clear();
+    }
+    double get(int v) const { return state[v].seen == gen ? state[v].dist : kInf; }
+    bool accepted(int v) const { return state[v].done == gen; }
+    void accept(int v) { state[v].done = gen; }
+    void set(int v, double d) { state[v].dist = d, state[v].seen = gen; }
+    // Keys order by distance rounded to float (monotone, so the order is kept up to ties,
+    // which go to the lower vertex), then by vertex: integer compares and no stale-entry
+    // bookkeeping, as a vertex is accepted at its first pop, which carries its least key.
+    void push(double d, int v) {
+        const float f = float(d);
+        std::uint32_t bits;
+        std::memcpy(&bits, &f, sizeof bits);
+        const std::uint64_t key = (std::uint64_t(bits) << 32) | std::uint32_t(v);
+        std::size_t i = heap.size();
+        heap.push_back(key);
+        while (i > 0) {
+            const std::size_t parent = (i - 1) / 4;
+            if (heap[parent] <= key) break;
+            heap[i] = heap[parent];
+            i = parent;
+        }
+        heap[i] = key;
+    }
+    int pop() {
+        const std::uint64_t top = heap.front(), last = heap.back();
+        heap.pop_back();
+        const std::size_t n = heap.size();
+        if (n > 0) {
+            std::size_t i = 0;
+            for (;;) {
+                const std::size_t first = 4 * i + 1;
+                if (first >= n) break;
+                std::size_t best = first;
+                const std::size_t end = std::min(first + 4, n);
+                for (std::size_t c = first + 1; c < end; ++c)
+                    if (heap[c] < heap[best]) best = c;
+                if (heap[best] >= last) break;
+                heap[i] = heap[best];
+                i = best;
+            }
+            heap[i] = last;
+        }
+        return int(top & 0xffffffffu);
+    }
+};
+
+GeodesicSolver::Scratch& GeodesicSolver::localScratch() {
+    thread_local Scratch s;
+    return s;
 }
 
-std::vector<double> GeodesicSolver::distances(const std::vector<int>& sources) const {
-    std::vector<double> d(mesh_.vertices.size(), std::numeric_limits<double>::infinity());
-    march(d, sources, false);
+namespace {
+/// Breadth-first order of the vertices (component by component, from the lowest index), so
+/// that a front's neighbours sit close together in memory.
+std::vector<int> breadthFirstOrder(const Mesh& mesh, const VertexFaces& adjacency) {
+    const int n = int(mesh.vertices.size());
+    std::vector<int> order;
+    order.reserve(std::size_t(n));
+    std::vector<char> seen(std::size_t(n), 0);
+    for (int root = 0; root < n; ++root) {
+        if (seen[root]) continue;
+        seen[root] = 1;
+        order.push_back(root);
+        for (std::size_t head = order.size() - 1; head < order.size(); ++head) {
+            const int v = order[head];
+            for (int k = adjacency.start[v]; k < adjacency.start[v + 1]; ++k)
+                for (int w : mesh.faces[adjacency.faces[k]])
+                    if (!seen[w]) seen[w] = 1, order.push_back(w);
+        }
+    }
+    return order;
+}
+} // namespace
+
+GeodesicSolver::GeodesicSolver(const Mesh& mesh, Method method) : method_(method) {
+    const std::size_t n = mesh.vertices.size();
+    for (const auto& t : mesh.faces)
+        for (int v : t)
+            if (v < 0 || std::size_t(v) >= n) throw std::invalid_argument("GeodesicSolver: face index out of range");
+    const VertexFaces adjacency(mesh);
+    original_ = breadthFirstOrder(mesh, adjacency);
+    internal_.assign(n, 0);
+    for (std::size_t i = 0; i < n; ++i) internal_[std::size_t(original_[i])] = int(i);
+    double total = 0.0;
+    for (const auto& t : mesh.faces)
+        for (int k = 0; k < 3; ++k) total += (mesh.vertices[t[(k + 1) % 3]] - mesh.vertices[t[(k + 2) % 3]]).norm();
+    slack_ = mesh.faces.empty() ? 0.0 : 2.0 * total / double(3 * mesh.faces.size());
+    // Two corners per incident face, stored per (reordered) vertex so a march reads them in
+    // sequence.
+    start_.assign(n + 1, 0);
+    corners_.reserve(2 * adjacency.faces.size());
+    for (std::size_t i = 0; i < n; ++i) {
+        const int v = original_[i];
+        for (int k = adjacency.start[v]; k < adjacency.start[v + 1]; ++k) {
+            const auto& t = mesh.faces[adjacency.faces[k]];
+            const int iv = t[0] == v ? 0 : t[1] == v ? 1 : 2;
+            for (int step = 1; step <= 2; ++step) {
+                const int w = t[(iv + step) % 3], u = t[(iv + 3 - step) % 3];
+                const Eigen::Vector3d &P = mesh.vertices[v], &W = mesh.vertices[w], &U = mesh.vertices[u];
+                Corner c{internal_[w], internal_[u], (W - P).norm(), (W - U).norm(), (U - P).norm(), 0.0, 0.0};
+                if (c.vu > 0.0) {
+                    c.wx = (c.vw * c.vw - c.uw * c.uw + c.vu * c.vu) / (2.0 * c.vu);
+                    c.wy = std::sqrt(std::max(0.0, c.vw * c.vw - c.wx * c.wx));
+                }
+                corners_.push_back(c);
+            }
+        }
+        start_[i + 1] = int(corners_.size());
+    }
+}
+
+/// Distance at w through triangle (v, w, u) from the accepted values dv, du: the triangle
+/// is unfolded with v at the origin and u on the +x axis (w at (wx, wy), wy > 0), and the
+/// virtual point source at distances dv, du lies below the axis; edge paths where the
+/// straight line from it would not cross the side vu.
+double GeodesicSolver::unfold(const Corner& c, double dv, double du) {
+    const double edge = std::min(dv + c.vw, du + c.uw);
+    if (c.vu <= 0.0 || c.wy <= 0.0) return edge;
+    const double sx = (dv * dv - du * du + c.vu * c.vu) * (0.5 / c.vu);
+    const double sy2 = dv * dv - sx * sx;
+    if (sy2 < 0.0) return edge; // the two distances are not a point source's
+    const double sy = -std::sqrt(sy2);
+    const double x0 = sx + (c.wx - sx) * (-sy) / (c.wy - sy);
+    if (x0 < 0.0 || x0 > c.vu) return edge;
+    const double ex = c.wx - sx, ey = c.wy - sy;
+    return std::min(edge, std::sqrt(ex * ex + ey * ey));
+}
+
+template <class Accept>
+void GeodesicSolver::march(Scratch& s, const std::vector<int>& sources, Accept&& accept) const {
+    s.begin(internal_.size());
+    for (int source : sources) {
+        const int v = internal_[std::size_t(checked(source))];
+        s.set(v, 0.0);
+        s.push(0.0, v);
+    }
+    const bool fmm = method_ == Method::FastMarching;
+    while (!s.heap.empty()) {
+        const int v = s.pop();
+        if (s.accepted(v)) continue;
+        const double dv = s.get(v);
+        s.accept(v);
+        const Visit visit = accept(original_[std::size_t(v)], dv);
+        if (visit == Visit::Stop) return;
+        if (visit == Visit::Skip) continue;
+        for (int k = start_[v]; k < start_[v + 1]; ++k) {
+            const Corner& c = corners_[std::size_t(k)];
+            if (s.accepted(c.w)) continue;
+            double nd = dv + c.vw;
+            if (fmm && s.accepted(c.u)) nd = std::min(nd, unfold(c, dv, s.get(c.u)));
+            if (nd < s.get(c.w)) {
+                s.set(c.w, nd);
+                s.push(nd, c.w);
+            }
+        }
+    }
+}
+
+int GeodesicSolver::checked(int v) const {
+    if (v < 0 || std::size_t(v) >= internal_.size()) throw std::out_of_range("GeodesicSolver: vertex out of range");
+    return v;
+}
+
+std::vector<double> GeodesicSolver::distances(const std::vector<int>& sources, double radius) const {
+    std::vector<double> d(internal_.size(), kInf);
+    Scratch s;
+    march(s, sources, [&](int v, double dv) {
+        if (dv > radius) return Visit::Stop; // accepted in order: every later one is farther
+        d[v] = dv;
+        return Visit::Expand;
+    });
     return d;
 }
 
 void GeodesicSolver::update(std::vector<double>& d, int source) const {
-    if (d.size() != mesh_.vertices.size()) throw std::invalid_argument("GeodesicSolver::update: wrong size");
-    march(d, {source}, true);
+    if (d.size() != internal_.size()) throw std::invalid_argument("GeodesicSolver::update: wrong size");
+    // Stop where an earlier source is closer by more than a band of a few edges: inside the
+    // band this march still feeds the updates of the vertices just past the boundary between
+    // the two sources' regions.
+    march(localScratch(), {source}, [&](int v, double dv) {
+        if (dv >= d[v] + slack_) return Visit::Skip;
+        d[v] = std::min(d[v], dv);
+        return Visit::Expand;
+    });
 }
 
-double GeodesicSolver::triangleUpdate(int c, int a, int b, const std::vector<double>& d) const {
-    // Unfold triangle (a, b, c) with a at the origin and b on the +x axis; c above the axis.
-    const Eigen::Vector3d& A = mesh_.vertices[a];
-    const Eigen::Vector3d& B = mesh_.vertices[b];
-    const Eigen::Vector3d& C = mesh_.vertices[c];
-    const double lc = (B - A).norm(), lb = (C - A).norm(), la = (C - B).norm();
-    const double da = d[a], db = d[b];
-    const double edge = std::min(da + lb, db + la);
-    if (lc <= 0.0) return edge;
-    const double cx = (lb * lb - la * la + lc * lc) / (2.0 * lc);
-    const double cy = std::sqrt(std::max(0.0, lb * lb - cx * cx));
-    // The virtual source: at distance da from a and db from b, below the axis.
-    const double sx = (da * da - db * db + lc * lc) / (2.0 * lc);
-    const double sy2 = da * da - sx * sx;
-    if (sy2 < 0.0 || cy <= 0.0) return edge; // the two distances are not a point source's
-    const double sy = -std::sqrt(sy2);
-    // The straight line from the source to c must cross the edge ab inside the segment.
-    const double x0 = sx + (cx - sx) * (-sy) / (cy - sy);
-    if (x0 < 0.0 || x0 > lc) return edge;
-    return std::min(edge, std::hypot(cx - sx, cy - sy));
+double GeodesicSolver::distance(int from, const std::vector<int>& to) const {
+    Scratch& s = localScratch();
+    std::vector<int> wanted = to;
+    std::sort(wanted.begin(), wanted.end());
+    for (int v : wanted) checked(v);
+    double found = kInf;
+    march(s, {from}, [&](int v, double dv) {
+        if (std::binary_search(wanted.begin(), wanted.end(), v)) {
+            found = dv;
+            return Visit::Stop;
+        }
+        return Visit::Expand;
+    });
+    return found;
 }
 
-void GeodesicSolver::march(std::vector<double>& d, const std::vector<int>& sources, bool prune) const {
-    const int n = int(mesh_.vertices.size());
-    using Item = std::pair<double, int>;
-    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
-    // Accepted vertices of this march; with pruning, vertices keep older (smaller) distances
-    // and count as accepted for the triangle updates only once this march reaches them.
-    std::vector<char> accepted(n, 0);
-    std::vector<double> mine(prune ? n : 0, std::numeric_limits<double>::infinity());
-    auto& cur = prune ? mine : d;
-    for (int s : sources) {
-        if (s < 0 || s >= n) throw std::out_of_range("GeodesicSolver: source vertex out of range");
-        cur[s] = 0.0;
-        heap.emplace(0.0, s);
-    }
-    while (!heap.empty()) {
-        const auto [dv, v] = heap.top();
-        heap.pop();
-        if (accepted[v] || dv > cur[v]) continue;
-        accepted[v] = 1;
-        if (prune) {
-            // Stop where an earlier source is closer by more than a band of a few edges: inside
-            // the band this march still feeds the updates of the vertices just past the
-            // boundary between the two sources' regions.
-            if (dv >= d[v] + slack_) continue;
-            d[v] = std::min(d[v], dv);
+DistanceRows GeodesicSolver::distanceRows(const std::vector<int>& sources) const {
+    const std::size_t n = internal_.size();
+    DistanceRows rows(Eigen::Index(sources.size()), Eigen::Index(n));
+    for (int v : sources) checked(v);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, sources.size(), 1), [&](const auto& range) {
+        for (std::size_t k = range.begin(); k != range.end(); ++k) {
+            Scratch& s = localScratch();
+            float* row = rows.row(Eigen::Index(k)).data();
+            std::fill(row, row + n, std::numeric_limits<float>::infinity());
+            march(s, {sources[k]}, [&](int v, double dv) {
+                row[v] = float(dv);
+                return Visit::Expand;
+            });
         }
-        for (int k = adjacency_.start[v]; k < adjacency_.start[v + 1]; ++k) {
-            const auto& t = mesh_.faces[adjacency_.faces[k]];
-            for (int w : t) {
-                if (w == v || accepted[w]) continue;
-                const int u = t[0] != v && t[0] != w ? t[0] : t[1] != v && t[1] != w ? t[1] : t[2];
-                double nd = dv + (mesh_.vertices[w] - mesh_.vertices[v]).norm();
-                if (method_ == Method::FastMarching && accepted[u]) nd = std::min(nd, triangleUpdate(w, v, u, cur));
-                if (nd < cur[w]) {
-                    cur[w] = nd;
-                    heap.emplace(nd, w);
-                }
-            }
-        }
+    });
+    return rows;
+}
+
+SampleDistances GeodesicSolver::sampleDistances(const std::vector<int>& samples) const {
+    SampleDistances out;
+    out.rows = distanceRows(samples);
+    const Eigen::Index m = Eigen::Index(samples.size());
+    out.between.resize(m, m);
+    for (Eigen::Index k = 0; k < m; ++k) {
+        out.between(k, k) = 0.0;
+        for (Eigen::Index l = k + 1; l < m; ++l)
+            out.between(k, l) = out.between(l, k) = double(out.rows(k, samples[std::size_t(l)]));
     }
+    return out;
 }
 
 } // namespace topomatch

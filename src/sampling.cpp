@@ -24,12 +24,27 @@ int farthest(const std::vector<double>& d) {
 }
 } // namespace
 
-Samples farthestPointSamples(const GeodesicSolver& g, std::size_t n, int count) {
+int extremeVertex(const Mesh& mesh) {
+    if (mesh.vertices.empty()) return -1;
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (const auto& p : mesh.vertices) centroid += p;
+    centroid /= double(mesh.vertices.size());
+    int best = 0;
+    double bd = -1.0;
+    for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
+        const double d = (mesh.vertices[v] - centroid).squaredNorm();
+        if (d > bd) bd = d, best = int(v);
+    }
+    return best;
+}
+
+Samples farthestPointSamples(const GeodesicSolver& g, std::size_t n, int count, int start) {
     if (count < 1) throw std::invalid_argument("farthestPointSamples: count must be positive");
     Samples s;
     if (n == 0) return s;
-    int first = farthest(g.distances({0}));
-    if (first < 0) first = 0;
+    if (start < 0 || std::size_t(start) >= n) start = 0;
+    int first = farthest(g.distances({start}));
+    if (first < 0) first = start;
     s.vertices.push_back(first);
     s.distance = g.distances({first});
     while (int(s.vertices.size()) < count) {
@@ -48,7 +63,7 @@ Samples farthestPointSamples(const GeodesicSolver& g, std::size_t n, int count) 
 }
 
 Samples farthestPointSamples(const Mesh& mesh, int count) {
-    return farthestPointSamples(GeodesicSolver(mesh), mesh.vertices.size(), count);
+    return farthestPointSamples(GeodesicSolver(mesh), mesh.vertices.size(), count, extremeVertex(mesh));
 }
 
 } // namespace topomatch

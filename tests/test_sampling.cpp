@@ -12,7 +12,7 @@ using namespace topomatch;
 TEST_CASE("farthest-point samples cover the sphere within r and lie at least r apart") {
     const Mesh m = makeSphere(1.0, 4);
     const GeodesicSolver g(m);
-    const Samples s = farthestPointSamples(g, m.vertices.size(), 80);
+    const Samples s = farthestPointSamples(g, m.vertices.size(), 80, extremeVertex(m));
     REQUIRE(s.vertices.size() == 80);
     // Covering: every vertex within r of a sample (the returned field, and a fresh march).
     const std::vector<double> fresh = g.distances(s.vertices);

@@ -18,9 +18,20 @@
 
 #include "topomatch/mesh.h"
 
+#include <Eigen/Core>
+
+#include <limits>
 #include <vector>
 
 namespace topomatch {
+
+/// Distances from a few sources (rows) to every vertex (columns).
+using DistanceRows = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+struct SampleDistances {
+    Eigen::MatrixXd between; ///< between(k, l): sample k to sample l (symmetric, zero diagonal)
+    DistanceRows rows;       ///< rows(k, v): sample k to vertex v
+};
 
 class GeodesicSolver {
 public:
@@ -28,20 +39,48 @@ public:
 
     explicit GeodesicSolver(const Mesh& mesh, Method method = Method::FastMarching);
 
-    /// Distances from the nearest of `sources` to every vertex (infinity where unreachable).
-    std::vector<double> distances(const std::vector<int>& sources) const;
+    /// Distances from the nearest of `sources` to every vertex (infinity where unreachable,
+    /// and beyond `radius`: the march stops there, so a small radius is a cheap local query).
+    std::vector<double> distances(const std::vector<int>& sources,
+                                  double radius = std::numeric_limits<double>::infinity()) const;
 
     /// d = min(d, distance from `source`), visiting only vertices the new source is closer to.
     void update(std::vector<double>& d, int source) const;
 
-private:
-    void march(std::vector<double>& d, const std::vector<int>& sources, bool prune) const;
-    double triangleUpdate(int c, int a, int b, const std::vector<double>& d) const;
+    /// Distance from `from` to the nearest vertex of `to` (infinity if none is reachable); the
+    /// march stops when it reaches one, so it costs what the distance covers.
+    double distance(int from, const std::vector<int>& to) const;
 
-    Mesh mesh_;
+    /// Row k: distances from sources[k] to every vertex, as floats; rows in parallel, each
+    /// the same as distances({sources[k]}) would give.
+    DistanceRows distanceRows(const std::vector<int>& sources) const;
+
+    /// What the matcher needs (DESIGN §4): each sample's distances to all vertices, and the
+    /// symmetric matrix between the samples (entry (k, l), k < l, from row k).
+    SampleDistances sampleDistances(const std::vector<int>& samples) const;
+
+    std::size_t vertexCount() const { return internal_.size(); }
+
+private:
+    enum class Visit { Expand, Skip, Stop };
+    struct Scratch;
+    static Scratch& localScratch();
+    template <class Accept>
+    void march(Scratch& s, const std::vector<int>& sources, Accept&& accept) const;
+
+    int checked(int vertex) const; // throws std::out_of_range
+
     Method method_;
-    double slack_ = 0.0; // pruning band: two mean edge lengths
-    VertexFaces adjacency_;
+    double slack_ = 0.0;               // pruning band: two mean edge lengths
+    std::vector<int> original_, internal_; // vertices are renumbered breadth-first inside
+    std::vector<int> start_;           // corners_ of internal vertex i: [start_[i], start_[i+1])
+    struct Corner {            // triangle (v, w, u) seen from v: w is updated, u the other
+        int w, u;
+        double vw, uw, vu;     // side lengths
+        double wx, wy;         // w in the plane with v at the origin and u on the +x axis
+    };
+    static double unfold(const Corner& c, double dv, double du);
+    std::vector<Corner> corners_;
 };
 
 } // namespace topomatch

@@ -1,7 +1,8 @@
 // topomatch/sampling.h — evenly spaced samples by geodesic farthest-point sampling (DESIGN §4.1).
 //
-// farthestPointSamples() picks N vertices: the first is the vertex farthest from vertex 0 (a
-// deterministic start independent of the vertex order's accidents), then each next one is
+// farthestPointSamples() picks N vertices: the first is the vertex geodesically farthest from
+// a start vertex (for a Mesh: the vertex farthest from the centroid, so that the samples do
+// not depend on the vertex order or on a rigid motion of the mesh), then each next one is
 // the vertex farthest from those chosen (ties to the lowest index), with fast-marching
 // distances updated only where the new sample is closer. The sampling radius r is the
 // distance of the last pick from the ones before it: every vertex lies within r of a sample
@@ -29,6 +30,9 @@ int defaultSampleCount(std::size_t vertices);
 
 /// N samples (fewer if the mesh has fewer reachable vertices).
 Samples farthestPointSamples(const Mesh& mesh, int count);
-Samples farthestPointSamples(const GeodesicSolver& solver, std::size_t vertexCount, int count);
+Samples farthestPointSamples(const GeodesicSolver& solver, std::size_t vertexCount, int count, int start = 0);
+
+/// The vertex farthest (Euclidean) from the vertex centroid, lowest index on ties; −1 if none.
+int extremeVertex(const Mesh& mesh);
 
 } // namespace topomatch
