@@ -15,6 +15,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMesh REQUIRED)
 find_package(CLI11 QUIET CONFIG)
 find_package(nlohmann_json 3 REQUIRED)
+# Spectra (header-only): the Lanczos eigen-solver for the biharmonic distance's eigenpairs.
+find_package(spectra REQUIRED CONFIG)
 # Debian ships OpenVDB's Find module, not a config file.
 find_path(OPENVDB_FINDMODULE_DIR FindOpenVDB.cmake
           PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB
@@ -28,8 +30,13 @@ set(TM_WARNINGS -Wall -Wextra -Wno-maybe-uninitialized)
 
 add_library(topomatch STATIC
   src/assignment.cpp
+  src/biharmonic.cpp
+  src/evaluate.cpp
+  src/match.cpp
   src/mesh.cpp
+  src/transfer.cpp
   src/io.cpp
+  src/mapio.cpp
   src/voxelize.cpp
   src/field.cpp
   src/geodesic.cpp
@@ -39,7 +46,7 @@ add_library(topomatch STATIC
   src/progress.cpp)
 target_include_directories(topomatch PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(topomatch PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen
-                      PRIVATE OpenMeshCore)
+                      PRIVATE OpenMeshCore Spectra::Spectra)
 target_compile_options(topomatch PRIVATE ${TM_WARNINGS})
 
 add_executable(topomatch_cli src/cli/main.cpp src/cli/report.cpp)

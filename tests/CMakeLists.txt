@@ -11,7 +11,11 @@ add_executable(topomatch_tests
   test_field.cpp
   test_geodesic.cpp
   test_levels.cpp
-  test_cli.cpp)
+  test_cli.cpp
+  test_match.cpp
+  test_biharmonic.cpp
+  test_transfer.cpp
+  test_evaluate.cpp)
 target_link_libraries(topomatch_tests PRIVATE topomatch doctest::doctest)
 target_compile_options(topomatch_tests PRIVATE ${TM_WARNINGS})
 target_compile_definitions(topomatch_tests PRIVATE

@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 PACKAGES="cmake ninja-build g++ libopenvdb-dev libboost-iostreams-dev libtbb-dev libeigen3-dev
-          libopenmesh-dev libcli11-dev doctest-dev nlohmann-json3-dev"
+          libopenmesh-dev libcli11-dev doctest-dev nlohmann-json3-dev libspectra-dev"
 
 if [ "${1:-}" != "--no-install" ]; then
   if [ "$(id -u)" -ne 0 ]; then

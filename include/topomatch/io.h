@@ -18,6 +18,7 @@
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace topomatch {
@@ -44,6 +45,17 @@ void removeTemporariesOnSignal();
 
 /// Writes text atomically.
 void writeTextFile(const std::string& path, const std::string& text);
+
+/// Writes a vertex map (DESIGN §6): `#` lines from `comments` (one per line, '#' added),
+/// then "source target" per entry, 0-based; entries with target −1 are left out.
+void writeMap(const std::string& path, const std::vector<int>& targetOf, const std::vector<std::string>& comments = {});
+/// The same for explicit pairs (the sparse sample map).
+void writeMapPairs(const std::string& path, const std::vector<std::pair<int, int>>& pairs,
+                   const std::vector<std::string>& comments = {});
+
+/// Reads a map: targetOf[v] for v < sourceVertices (−1 where the file lists none). Throws
+/// InputError for malformed lines, indices out of range, or a vertex listed twice.
+std::vector<int> readMap(const std::string& path, std::size_t sourceVertices, std::size_t targetVertices);
 
 /// Throws InputError unless the directory that will hold `path` exists.
 void requireParentDirectory(const std::string& path);

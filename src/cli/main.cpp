@@ -1,15 +1,19 @@
 // topomatch command line: a thin layer over the library (DESIGN §6).
 #include "report.h"
 
+#include "topomatch/evaluate.h"
 #include "topomatch/field.h"
 #include "topomatch/io.h"
 #include "topomatch/levels.h"
+#include "topomatch/match.h"
+#include "topomatch/sampling.h"
 #include "topomatch/progress.h"
 #include "topomatch/voxelize.h"
 
 #include <CLI/CLI.hpp>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -46,6 +50,163 @@ struct LevelsArgs {
     std::string field, outDir, format = "ply";
     double step = 0.01;
 };
+
+struct MatchArgs {
+    std::string source, target, output, side = "auto", distance = "geodesic", cache;
+    int samples = 0, eigenpairs = 100;
+};
+
+struct EvalArgs {
+    std::string source, target, map, gt;
+    double radius = 0.0;
+};
+
+/// MAP.txt → MAP.sparse.txt (the sample map beside the dense one).
+std::string sparsePath(const std::string& output) {
+    const fs::path p(output);
+    return (p.parent_path() / (p.stem().string() + ".sparse" + p.extension().string())).string();
+}
+
+Json meshJson(const std::string& file, const Mesh& mesh) {
+    const Topology topo = analyzeTopology(mesh);
+    return Json{{"file", file},
+                {"vertices", mesh.vertices.size()},
+                {"faces", mesh.faces.size()},
+                {"boundary_edges", topo.boundary_edges},
+                {"components", topo.components},
+                {"genus", topo.closed_manifold && topo.components == 1 ? Json(topo.genus) : Json(nullptr)}};
+}
+
+int runMatch(const MatchArgs& a, const Common& c) {
+    if (a.side != "none")
+        throw InputError("--side " + a.side +
+                         ": the full method (comparable-topology selection of deflated/inflated levels) is not "
+                         "available yet; use --side none for the baseline matcher on the input meshes");
+    requireParentDirectory(a.output);
+    if (!c.json.empty()) requireParentDirectory(c.json);
+    Progress p(c.quiet);
+    p.begin("read");
+    const Mesh source = readMesh(a.source), target = readMesh(a.target);
+    p.end(std::to_string(source.vertices.size()) + " and " + std::to_string(target.vertices.size()) + " vertices");
+    for (const auto& [mesh, file] : {std::pair{&source, &a.source}, std::pair{&target, &a.target}})
+        if (mesh->vertices.size() < 4) throw InputError(*file + ": too few vertices to match");
+
+    MatchOptions mo;
+    mo.samples = a.samples;
+    mo.distance = a.distance == "biharmonic" ? DistanceKind::Biharmonic : DistanceKind::Geodesic;
+    mo.eigenpairs = a.eigenpairs;
+    bool first = true;
+    mo.on_stage = [&](const std::string& stage) {
+        if (!first) p.end();
+        first = false;
+        p.begin(stage);
+    };
+    const Match m = matchMeshes(source, target, mo);
+    p.end();
+
+    p.begin("write");
+    char line[160];
+    std::snprintf(line, sizeof line, "side none, distance %s, %zu samples, D_iso %.6f", a.distance.c_str(),
+                  m.source_samples.size(), m.d_iso);
+    const std::vector<std::string> comments = {"topomatch match " + a.source + " -> " + a.target, line,
+                                               "source_vertex target_vertex (0-based)"};
+    std::vector<std::pair<int, int>> sparse;
+    for (std::size_t k = 0; k < m.source_samples.size(); ++k)
+        sparse.emplace_back(m.source_samples[k], m.target_samples[std::size_t(m.sample_map[k])]);
+    std::sort(sparse.begin(), sparse.end());
+    writeMapPairs(sparsePath(a.output), sparse, comments);
+    writeMap(a.output, m.dense, comments);
+    p.end();
+
+    if (!c.json.empty()) {
+        Json j;
+        j["command"] = "match";
+        j["source"] = meshJson(a.source, source);
+        j["target"] = meshJson(a.target, target);
+        j["side"] = "none";
+        j["distance"] = a.distance;
+        j["selected_levels"] = nullptr;
+        j["samples"] = m.source_samples.size();
+        j["sampling_radius"] = {{"source", m.source_radius}, {"target", m.target_radius}};
+        j["D_iso"] = m.d_iso;
+        j["initial_D_iso"] = m.initial_d_iso;
+        j["em_iterations"] = m.iterations;
+        j["alignments_tried"] = m.candidates;
+        j["orientation_kept"] = m.orientation;
+        j["map"] = a.output;
+        j["sparse_map"] = sparsePath(a.output);
+        j["seconds"] = {{"sampling", m.seconds.sampling},
+                        {"distances", m.seconds.distances},
+                        {"em", m.seconds.em},
+                        {"dense", m.seconds.dense}};
+        j["peak_memory_mib"] = peakMemoryMiB();
+        writeTextFile(c.json, j.dump(2) + "\n");
+    }
+    if (!c.quiet)
+        std::printf("%s: %zu vertices mapped, %zu samples (r = %.4g), D_iso %.4f after %d EM iterations\n",
+                    a.output.c_str(), m.dense.size(), m.source_samples.size(), m.target_radius, m.d_iso,
+                    m.iterations);
+    return 0;
+}
+
+int runEval(const EvalArgs& a, const Common& c) {
+    if (!c.json.empty()) requireParentDirectory(c.json);
+    Progress p(c.quiet);
+    p.begin("read");
+    const Mesh source = readMesh(a.source), target = readMesh(a.target);
+    const std::vector<int> map = readMap(a.map, source.vertices.size(), target.vertices.size());
+    const GroundTruth gt = parseGroundTruth(a.gt, a.source, a.target, source.vertices.size(), target.vertices.size());
+    p.end();
+    // The sampling radius for D̃_grd: given, or that of the sample count the sparse map beside
+    // the map used, or of the paper's count for the target.
+    double radius = a.radius;
+    if (radius <= 0.0) {
+        int count = defaultSampleCount(std::max(source.vertices.size(), target.vertices.size()));
+        const std::string sp = sparsePath(a.map);
+        if (fs::exists(sp)) {
+            const std::vector<int> sparse = readMap(sp, source.vertices.size(), target.vertices.size());
+            count = int(std::count_if(sparse.begin(), sparse.end(), [](int t) { return t >= 0; }));
+        }
+        p.begin("sampling radius");
+        radius = farthestPointSamples(target, std::max(count, 1)).radius;
+        p.end();
+    }
+    p.begin("evaluate");
+    const Evaluation e = evaluateMap(target, map, gt, radius);
+    p.end(std::to_string(e.evaluated) + " vertices scored");
+    if (e.evaluated == 0) throw InputError(a.map + ": no mapped vertex has ground truth");
+    if (!c.json.empty()) {
+        Json j;
+        j["command"] = "eval";
+        j["source"] = a.source;
+        j["target"] = a.target;
+        j["map"] = a.map;
+        j["gt"] = a.gt;
+        j["evaluated"] = e.evaluated;
+        j["mean_error"] = e.mean_error;
+        j["mean_error_sym"] = e.mean_error_sym;
+        j["symmetric_ground_truth"] = gt.hasSymmetric();
+        j["symmetric_chosen"] = e.symmetric_chosen;
+        j["D_grd"] = e.D_grd;
+        j["D_grd_normalized"] = e.D_grd_normalized;
+        j["sampling_radius"] = e.radius;
+        j["sqrt_area"] = e.sqrt_area;
+        Json curve = Json::array(), curveSym = Json::array();
+        const std::vector<double> x = curveThresholds();
+        for (std::size_t k = 0; k < x.size(); ++k) {
+            curve.push_back({{"x", x[k]}, {"fraction", e.curve[k]}});
+            curveSym.push_back({{"x", x[k]}, {"fraction", e.curve_sym[k]}});
+        }
+        j["curve"] = curve;
+        j["curve_sym"] = curveSym;
+        j["seconds"] = cli::stageSeconds(p);
+        writeTextFile(c.json, j.dump(2) + "\n");
+    }
+    if (!c.quiet)
+        std::printf("%s: %zu vertices, mean error %.4f (symmetry allowed %.4f) of sqrt(area); D_grd %.4g = %.3f r\n",
+                    a.map.c_str(), e.evaluated, e.mean_error, e.mean_error_sym, e.D_grd, e.D_grd_normalized);
+    return 0;
+}
 
 int runField(const FieldArgs& a, const Common& c) {
     if (fs::path(a.output).extension() != ".vdb")
@@ -224,6 +385,31 @@ int main(int argc, char** argv) {
     levels->add_option("--format", la.format, "format of the surfaces written: ply, obj or off (default ply)");
     addCommon(levels, common);
 
+    MatchArgs ma;
+    auto* match = app.add_subcommand("match", "dense correspondence from SOURCE to TARGET");
+    match->add_option("SOURCE", ma.source, "source mesh")->required();
+    match->add_option("TARGET", ma.target, "target mesh")->required();
+    match->add_option("-o,--output", ma.output, "dense map MAP.txt (the sample map goes to MAP.sparse.txt)")->required();
+    match->add_option("--side", ma.side,
+                      "none: the matcher on the input meshes; auto|inner|outer: the full method (not yet available)")
+        ->check(CLI::IsMember({"auto", "inner", "outer", "none"}));
+    match->add_option("--distance", ma.distance, "geodesic (default) or biharmonic")
+        ->check(CLI::IsMember({"geodesic", "biharmonic"}));
+    match->add_option("--samples", ma.samples, "samples per surface (default: 80 up to 12.5K vertices, 280 from 20K)")
+        ->check(CLI::Range(3, 5000));
+    match->add_option("--eigenpairs", ma.eigenpairs, "biharmonic: eigenpairs used (default 100)")->check(CLI::Range(1, 1000));
+    addCommon(match, common);
+
+    EvalArgs ea;
+    auto* eval = app.add_subcommand("eval", "score a map against ground truth (Princeton protocol, D_grd)");
+    eval->add_option("--source", ea.source, "source mesh")->required();
+    eval->add_option("--target", ea.target, "target mesh")->required();
+    eval->add_option("--map", ea.map, "MAP.txt written by 'topomatch match'")->required();
+    eval->add_option("--gt", ea.gt, "ground truth: identity, vts:A.vts,B.vts or topkids:DIR")->required();
+    eval->add_option("--radius", ea.radius, "sampling radius for D_grd/r (default: from MAP.sparse.txt's sample count)")
+        ->check(CLI::PositiveNumber);
+    addCommon(eval, common);
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
@@ -245,6 +431,8 @@ int main(int argc, char** argv) {
     try {
         if (*field) return runField(fa, common);
         if (*levels) return runLevels(la, common);
+        if (*match) return runMatch(ma, common);
+        if (*eval) return runEval(ea, common);
     } catch (const InputError& e) {
         std::fprintf(stderr, "topomatch: %s\n", e.what());
         return 2;

@@ -1,0 +1,56 @@
+// topomatch/evaluate.h — scoring a map against ground truth (DESIGN §5).
+//
+// A GroundTruth lists, for each source vertex it knows, the target vertices that are correct
+// (several where the data maps many to one) and, where the data has one, the symmetric
+// alternative (the left/right mirror). It comes from a spec as the CLI takes it:
+//   identity       the meshes share vertex order;
+//   vts:A,B        line k of A.vts ↔ line k of B.vts (1-based), B.sym.vts beside B the mirror;
+//   topkids:DIR    TOPKIDS kidNN_ref.txt (kidNN vertex → kid00 vertex, 1-based), composed
+//                  through kid00 for kid i → kid j; kid00_sym.txt the mirror on kid00.
+// evaluateMap() measures, on the target, the geodesic distance (fast marching) from each
+// mapped vertex to its nearest correct vertex: the Princeton error is that over √(target
+// area), reported as a mean and a cumulative curve at x = 0, 0.01, …, 0.25; "with symmetry"
+// takes, for the whole map, the lower of the plain and the mirrored ground truth (a map is a
+// flip or it is not; mixing per vertex would hide broken maps). D_grd is the mean error in
+// mesh units and D̃_grd = D_grd / r for the sampling radius r.
+//
+//   topomatch::GroundTruth gt = topomatch::parseGroundTruth("vts:a.vts,b.vts", "a.off", "b.off", na, nb);
+//   topomatch::Evaluation e = topomatch::evaluateMap(target, map, gt, radius);
+#pragma once
+
+#include "topomatch/mesh.h"
+
+#include <string>
+#include <vector>
+
+namespace topomatch {
+
+struct GroundTruth {
+    std::vector<int> source;                     ///< source vertices with ground truth
+    std::vector<std::vector<int>> direct;        ///< correct target vertices of each
+    std::vector<std::vector<int>> symmetric;     ///< the mirrored ones (empty: none known)
+    bool hasSymmetric() const { return !symmetric.empty(); }
+};
+
+/// Parses `identity`, `vts:A,B` or `topkids:DIR` for the given meshes (paths for TOPKIDS'
+/// kidNN names; vertex counts to check indices). Throws InputError naming the file.
+GroundTruth parseGroundTruth(const std::string& spec, const std::string& sourcePath, const std::string& targetPath,
+                             std::size_t sourceVertices, std::size_t targetVertices);
+
+struct Evaluation {
+    std::size_t evaluated = 0;        ///< source vertices scored (mapped and with ground truth)
+    double mean_error = 0;            ///< Princeton: mean geodesic error / √area
+    double mean_error_sym = 0;        ///< the same with the symmetric ground truth allowed
+    bool symmetric_chosen = false;    ///< the mirrored ground truth gave the lower error
+    std::vector<double> curve, curve_sym; ///< fraction with error ≤ x, x = 0, 0.01, …, 0.25
+    double D_grd = 0, D_grd_normalized = 0, radius = 0;
+    double sqrt_area = 0;
+};
+
+/// Scores map[v] (−1: not mapped) on `target`; `radius` is the sampling radius for D̃_grd.
+Evaluation evaluateMap(const Mesh& target, const std::vector<int>& map, const GroundTruth& truth, double radius);
+
+/// The abscissae of the cumulative curve.
+std::vector<double> curveThresholds();
+
+} // namespace topomatch

@@ -1,0 +1,38 @@
+// topomatch/transfer.h — carrying a sparse map to whole meshes (DESIGN §4, "Transfer").
+//
+// closestVertices() carries vertices of one surface (a level surface's samples) to the nearest
+// vertices of another (the input mesh). denseMap() extends a map between matched anchors to
+// every source vertex: each source vertex v is described by its distances to the anchors
+// nearest it, and is sent to the target vertex w whose distances to those anchors' images
+// agree best (least Σ |d_S(v, a) − d_T(w, a')|, an L1 fit that one wrong anchor cannot drag
+// far). Only target vertices near the image of v's nearest anchor are candidates, so the
+// cost is linear in the mesh sizes. Distances may be geodesic or biharmonic; both sides must
+// be normalised alike (e.g. by each surface's diameter). Open meshes and meshes with
+// topological noise need nothing special: only distances are used.
+//
+//   // rows k of S and T: distances from anchor k and from its image, to all vertices
+//   std::vector<int> map = topomatch::denseMap(S, T);   // map[v] = target vertex
+#pragma once
+
+#include "topomatch/geodesic.h"
+#include "topomatch/mesh.h"
+
+#include <vector>
+
+namespace topomatch {
+
+struct DenseMapOptions {
+    int anchors = 12;       ///< nearest anchors each vertex is fitted to
+    double margin = 1.0;    ///< candidate radius beyond the nearest anchor, in target sampling radii
+};
+
+/// For every source vertex (a column of `source`), the target vertex (a column of `target`)
+/// that fits it best. Row k of both: distances from anchor k on each surface, normalised
+/// alike; infinite entries (unreached) never fit. Deterministic; ties go to the lower vertex.
+std::vector<int> denseMap(const DistanceRows& source, const DistanceRows& target,
+                          const DenseMapOptions& options = {});
+
+/// The vertex of `to` nearest (Euclidean) to each of `vertices` of `from`.
+std::vector<int> closestVertices(const Mesh& from, const std::vector<int>& vertices, const Mesh& to);
+
+} // namespace topomatch

@@ -1,0 +1,237 @@
+// Ground truth parsing and Princeton-protocol evaluation.
+#include "topomatch/evaluate.h"
+
+#include "topomatch/geodesic.h"
+#include "topomatch/io.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+namespace topomatch {
+
+namespace {
+
+/// Integer columns of a text file (blank lines skipped); every line must have `columns`.
+std::vector<std::vector<long>> readColumns(const std::string& path, std::size_t columns) {
+    std::ifstream in(path);
+    if (!in) throw InputError(path + ": cannot open");
+    std::vector<std::vector<long>> rows;
+    std::string line;
+    int number = 0;
+    while (std::getline(in, line)) {
+        ++number;
+        std::istringstream ls(line);
+        std::vector<long> row;
+        long value = 0;
+        while (ls >> value) row.push_back(value);
+        if (!ls.eof()) throw InputError(path + ":" + std::to_string(number) + ": not an integer");
+        if (row.empty()) continue;
+        if (row.size() != columns)
+            throw InputError(path + ":" + std::to_string(number) + ": expected " + std::to_string(columns) +
+                             " column(s), found " + std::to_string(row.size()));
+        rows.push_back(std::move(row));
+    }
+    return rows;
+}
+
+/// A 1-based vertex index as 0-based, checked against the mesh size.
+int vertex(long oneBased, std::size_t count, const std::string& path) {
+    if (oneBased < 1 || std::size_t(oneBased) > count)
+        throw InputError(path + ": vertex " + std::to_string(oneBased) + " outside 1.." + std::to_string(count));
+    return int(oneBased - 1);
+}
+
+std::vector<int> readVts(const std::string& path, std::size_t count) {
+    std::vector<int> out;
+    for (const auto& row : readColumns(path, 1)) out.push_back(vertex(row[0], count, path));
+    return out;
+}
+
+std::string symmetricPath(const std::string& vts) {
+    const std::string ext = ".vts";
+    if (vts.size() > ext.size() && vts.compare(vts.size() - ext.size(), ext.size(), ext) == 0)
+        return vts.substr(0, vts.size() - ext.size()) + ".sym.vts";
+    return vts + ".sym";
+}
+
+GroundTruth vtsTruth(const std::string& a, const std::string& b, std::size_t ns, std::size_t nt) {
+    const std::vector<int> A = readVts(a, ns), B = readVts(b, nt);
+    if (A.size() != B.size())
+        throw InputError(b + ": " + std::to_string(B.size()) + " lines, but " + a + " has " + std::to_string(A.size()));
+    GroundTruth gt;
+    std::vector<int> Bsym;
+    const std::string bs = symmetricPath(b);
+    if (std::filesystem::exists(bs)) {
+        Bsym = readVts(bs, nt);
+        if (Bsym.size() != B.size()) throw InputError(bs + ": not as many lines as " + b);
+    }
+    for (std::size_t k = 0; k < A.size(); ++k) {
+        gt.source.push_back(A[k]);
+        gt.direct.push_back({B[k]});
+        if (!Bsym.empty()) gt.symmetric.push_back({Bsym[k]});
+    }
+    return gt;
+}
+
+/// kidNN number from a path's file name, or -1.
+int kidNumber(const std::string& path) {
+    static const std::regex pattern("kid([0-9]+)");
+    std::smatch m;
+    const std::string name = std::filesystem::path(path).stem().string();
+    if (!std::regex_search(name, m, pattern)) return -1;
+    return std::stoi(m[1].str());
+}
+
+std::string kidName(int k) {
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "kid%02d", k);
+    return buf;
+}
+
+GroundTruth topkidsTruth(const std::string& dir, const std::string& sp, const std::string& tp, std::size_t ns,
+                         std::size_t nt) {
+    const int i = kidNumber(sp), j = kidNumber(tp);
+    if (i < 0) throw InputError(sp + ": not a TOPKIDS kidNN file name");
+    if (j < 0) throw InputError(tp + ": not a TOPKIDS kidNN file name");
+    const std::filesystem::path d(dir);
+    const std::string symPath = (d / "kid00_sym.txt").string();
+    // Each kid's vertices → kid00 vertices (kid00: itself). kid00's size bounds the values.
+    std::size_t n00 = 0;
+    std::vector<int> mirror; // on kid00
+    if (std::filesystem::exists(symPath)) {
+        for (const auto& row : readColumns(symPath, 1)) mirror.push_back(row[0] >= 1 ? int(row[0] - 1) : -1);
+        n00 = mirror.size();
+    }
+    const auto ref = [&](int k, std::size_t count) {
+        std::vector<int> r(count, -1);
+        if (k == 0) {
+            for (std::size_t v = 0; v < count; ++v) r[v] = int(v);
+            return r;
+        }
+        const std::string path = (d / (kidName(k) + "_ref.txt")).string();
+        for (const auto& row : readColumns(path, 2)) {
+            const int v = vertex(row[0], count, path);
+            r[std::size_t(v)] = vertex(row[1], n00 > 0 ? n00 : std::size_t(1) << 30, path);
+        }
+        return r;
+    };
+    const std::vector<int> ri = ref(i, ns), rj = ref(j, nt);
+    // kid00 vertex → target vertices.
+    std::size_t range = n00;
+    for (int u : ri) range = std::max(range, std::size_t(u + 1));
+    for (int u : rj) range = std::max(range, std::size_t(u + 1));
+    std::vector<std::vector<int>> preimage(range);
+    for (std::size_t w = 0; w < rj.size(); ++w)
+        if (rj[w] >= 0) preimage[std::size_t(rj[w])].push_back(int(w));
+    GroundTruth gt;
+    const bool withMirror = !mirror.empty();
+    for (std::size_t v = 0; v < ri.size(); ++v) {
+        const int u = ri[v];
+        if (u < 0 || preimage[std::size_t(u)].empty()) continue;
+        gt.source.push_back(int(v));
+        gt.direct.push_back(preimage[std::size_t(u)]);
+        if (withMirror) {
+            const int um = std::size_t(u) < mirror.size() ? mirror[std::size_t(u)] : -1;
+            gt.symmetric.push_back(um >= 0 && std::size_t(um) < range ? preimage[std::size_t(um)] : std::vector<int>{});
+        }
+    }
+    if (gt.source.empty()) throw InputError(dir + ": no ground truth between " + sp + " and " + tp);
+    return gt;
+}
+
+} // namespace
+
+GroundTruth parseGroundTruth(const std::string& spec, const std::string& sourcePath, const std::string& targetPath,
+                             std::size_t ns, std::size_t nt) {
+    if (spec == "identity") {
+        if (ns != nt)
+            throw InputError(targetPath + ": --gt identity needs equal vertex counts (" + std::to_string(ns) + " and " +
+                             std::to_string(nt) + ")");
+        GroundTruth gt;
+        for (std::size_t v = 0; v < ns; ++v) gt.source.push_back(int(v)), gt.direct.push_back({int(v)});
+        return gt;
+    }
+    if (spec.rfind("vts:", 0) == 0) {
+        const std::string rest = spec.substr(4);
+        const auto comma = rest.find(',');
+        if (comma == std::string::npos || comma == 0 || comma + 1 == rest.size())
+            throw InputError("--gt " + spec + ": expected vts:A.vts,B.vts");
+        return vtsTruth(rest.substr(0, comma), rest.substr(comma + 1), ns, nt);
+    }
+    if (spec.rfind("topkids:", 0) == 0) return topkidsTruth(spec.substr(8), sourcePath, targetPath, ns, nt);
+    throw InputError("--gt " + spec + ": expected identity, vts:A,B or topkids:DIR");
+}
+
+std::vector<double> curveThresholds() {
+    std::vector<double> x;
+    for (int k = 0; k <= 25; ++k) x.push_back(0.01 * k);
+    return x;
+}
+
+Evaluation evaluateMap(const Mesh& target, const std::vector<int>& map, const GroundTruth& truth, double radius) {
+    Evaluation e;
+    e.radius = radius;
+    e.sqrt_area = std::sqrt(surfaceArea(target));
+    const GeodesicSolver solver(target);
+    // The scored entries: mapped source vertices with ground truth.
+    std::vector<std::size_t> entries;
+    for (std::size_t k = 0; k < truth.source.size(); ++k) {
+        const int v = truth.source[k];
+        if (v >= 0 && std::size_t(v) < map.size() && map[std::size_t(v)] >= 0 && !truth.direct[k].empty())
+            entries.push_back(k);
+    }
+    e.evaluated = entries.size();
+    const auto errors = [&](const std::vector<std::vector<int>>& sets) {
+        std::vector<double> err(entries.size());
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, entries.size(), 16), [&](const auto& r) {
+            for (std::size_t q = r.begin(); q != r.end(); ++q) {
+                const std::size_t k = entries[q];
+                const std::vector<int>& set = sets[k].empty() ? truth.direct[k] : sets[k];
+                err[q] = solver.distance(map[std::size_t(truth.source[k])], set);
+            }
+        });
+        return err;
+    };
+    const auto summarise = [&](const std::vector<double>& err, double& mean, std::vector<double>& curve,
+                               double* grd) {
+        const double scale = e.sqrt_area > 0.0 ? 1.0 / e.sqrt_area : 0.0;
+        double sum = 0.0, sumAbs = 0.0;
+        std::size_t finite = 0;
+        const std::vector<double> x = curveThresholds();
+        curve.assign(x.size(), 0.0);
+        for (double d : err) {
+            // Unreachable (another component): counted as the worst error, √area.
+            const double rel = std::isfinite(d) ? d * scale : 1.0;
+            sum += rel;
+            if (std::isfinite(d)) sumAbs += d, ++finite;
+            for (std::size_t c = 0; c < x.size(); ++c)
+                if (rel <= x[c] + 1e-12) curve[c] += 1.0;
+        }
+        const double n = double(std::max<std::size_t>(1, err.size()));
+        mean = sum / n;
+        for (double& c : curve) c /= n;
+        if (grd) *grd = finite ? sumAbs / double(finite) : 0.0;
+    };
+    double grd = 0.0;
+    summarise(errors(truth.direct), e.mean_error, e.curve, &grd);
+    e.mean_error_sym = e.mean_error;
+    e.curve_sym = e.curve;
+    e.D_grd = grd;
+    if (truth.hasSymmetric()) {
+        double ms = 0.0, gs = 0.0;
+        std::vector<double> cs;
+        summarise(errors(truth.symmetric), ms, cs, &gs);
+        if (ms < e.mean_error) e.mean_error_sym = ms, e.curve_sym = cs, e.symmetric_chosen = true;
+    }
+    e.D_grd_normalized = radius > 0.0 ? e.D_grd / radius : 0.0;
+    return e;
+}
+
+} // namespace topomatch

@@ -1,0 +1,69 @@
+// Vertex maps as text: "# comments", then "source target" lines (DESIGN §6).
+#include "topomatch/io.h"
+
+#include <charconv>
+#include <fstream>
+#include <sstream>
+#include <string_view>
+
+namespace topomatch {
+
+void writeMapPairs(const std::string& path, const std::vector<std::pair<int, int>>& pairs,
+                   const std::vector<std::string>& comments) {
+    std::ostringstream out;
+    for (const auto& c : comments) out << "# " << c << '\n';
+    for (const auto& [s, t] : pairs) out << s << ' ' << t << '\n';
+    writeTextFile(path, out.str());
+}
+
+void writeMap(const std::string& path, const std::vector<int>& targetOf, const std::vector<std::string>& comments) {
+    std::vector<std::pair<int, int>> pairs;
+    pairs.reserve(targetOf.size());
+    for (std::size_t v = 0; v < targetOf.size(); ++v)
+        if (targetOf[v] >= 0) pairs.emplace_back(int(v), targetOf[v]);
+    writeMapPairs(path, pairs, comments);
+}
+
+namespace {
+/// Parses a non-negative integer token at `pos`, advancing past it; false if none.
+bool token(std::string_view line, std::size_t& pos, long& value) {
+    while (pos < line.size() && (line[pos] == ' ' || line[pos] == '\t' || line[pos] == '\r')) ++pos;
+    if (pos >= line.size()) return false;
+    const auto [end, ec] = std::from_chars(line.data() + pos, line.data() + line.size(), value);
+    if (ec != std::errc() || (end != line.data() + line.size() && *end != ' ' && *end != '\t' && *end != '\r'))
+        return false;
+    pos = std::size_t(end - line.data());
+    return true;
+}
+} // namespace
+
+std::vector<int> readMap(const std::string& path, std::size_t ns, std::size_t nt) {
+    std::ifstream in(path);
+    if (!in) throw InputError(path + ": cannot open");
+    std::vector<int> out(ns, -1);
+    std::string line;
+    std::size_t number = 0, entries = 0;
+    while (std::getline(in, line)) {
+        ++number;
+        const std::string where = path + ":" + std::to_string(number) + ": ";
+        const auto first = line.find_first_not_of(" \t\r");
+        if (first == std::string::npos || line[first] == '#') continue;
+        std::size_t pos = 0;
+        long s = 0, t = 0, extra = 0;
+        if (!token(line, pos, s) || !token(line, pos, t)) throw InputError(where + "expected two vertex indices");
+        if (token(line, pos, extra) || line.find_first_not_of(" \t\r", pos) != std::string::npos)
+            throw InputError(where + "more than two values");
+        if (s < 0 || std::size_t(s) >= ns)
+            throw InputError(where + "source vertex " + std::to_string(s) + " outside 0.." + std::to_string(ns - 1));
+        if (t < 0 || std::size_t(t) >= nt)
+            throw InputError(where + "target vertex " + std::to_string(t) + " outside 0.." + std::to_string(nt - 1));
+        if (out[std::size_t(s)] >= 0) throw InputError(where + "source vertex " + std::to_string(s) + " listed twice");
+        out[std::size_t(s)] = int(t);
+        ++entries;
+    }
+    if (in.bad()) throw InputError(path + ": read error");
+    if (entries == 0) throw InputError(path + ": no map entries");
+    return out;
+}
+
+} // namespace topomatch

@@ -1,0 +1,529 @@
+// The EM isometric matcher: MDS initialisation, E-step/M-step iterations, orientation check.
+#include "topomatch/match.h"
+
+#include "topomatch/assignment.h"
+#include "topomatch/biharmonic.h"
+#include "topomatch/geodesic.h"
+#include "topomatch/sampling.h"
+#include "topomatch/transfer.h"
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+#include <tuple>
+
+namespace topomatch {
+
+Eigen::MatrixXd classicalMDS(const Eigen::MatrixXd& distances, int dimensions) {
+    const Eigen::Index n = distances.rows();
+    if (distances.cols() != n) throw std::invalid_argument("classicalMDS: the distance matrix must be square");
+    if (dimensions < 1) throw std::invalid_argument("classicalMDS: dimensions must be positive");
+    Eigen::MatrixXd X = Eigen::MatrixXd::Zero(n, dimensions);
+    if (n == 0) return X;
+    // B = -1/2 J D² J with J = I - 11ᵀ/n.
+    Eigen::MatrixXd B = distances.array().square().matrix();
+    const Eigen::VectorXd rowMean = B.rowwise().mean();
+    const double mean = rowMean.mean();
+    B.colwise() -= rowMean;
+    B.rowwise() -= rowMean.transpose();
+    B.array() += mean;
+    B *= -0.5;
+    B = 0.5 * (B + B.transpose());
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(B);
+    for (int k = 0; k < dimensions && k < n; ++k) {
+        const Eigen::Index e = n - 1 - k; // eigenvalues ascend
+        const double lambda = eig.eigenvalues()(e);
+        if (lambda <= 0.0) break;
+        Eigen::VectorXd v = eig.eigenvectors().col(e);
+        // A fixed sign (largest entry positive) so the result does not depend on the solver's.
+        Eigen::Index at = 0;
+        v.cwiseAbs().maxCoeff(&at);
+        if (v(at) < 0) v = -v;
+        X.col(k) = v * std::sqrt(lambda);
+    }
+    return X;
+}
+
+double isometricDistortion(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, const std::vector<int>& map) {
+    const Eigen::Index n = gs.rows();
+    if (Eigen::Index(map.size()) != n || n < 2) return 0.0;
+    double total = 0.0;
+    for (Eigen::Index l = 0; l < n; ++l) {
+        const int ml = map[std::size_t(l)];
+        for (Eigen::Index i = 0; i < n; ++i)
+            if (i != l) total += std::abs(gs(i, l) - gt(map[std::size_t(i)], ml));
+    }
+    return total / double(n * (n - 1));
+}
+
+namespace {
+
+/// Local triangles of the source samples: each sample with pairs of its 4 nearest samples
+/// that span a proper angle at it (sin ≥ 0.3).
+struct Triangle {
+    int i, j, k;
+    bool positive;
+};
+
+double orientedArea(const SampleFrames& f, int i, int j, int k, double* sine) {
+    const Eigen::Vector3d a = f.position[std::size_t(j)] - f.position[std::size_t(i)];
+    const Eigen::Vector3d b = f.position[std::size_t(k)] - f.position[std::size_t(i)];
+    const Eigen::Vector3d c = a.cross(b);
+    const double len = a.norm() * b.norm();
+    if (sine) *sine = len > 0.0 ? c.norm() / len : 0.0;
+    return c.dot(f.normal[std::size_t(i)]);
+}
+
+std::vector<Triangle> localTriangles(const Eigen::MatrixXd& gs, const SampleFrames& fs) {
+    std::vector<Triangle> out;
+    const int n = int(gs.rows());
+    if (int(fs.position.size()) != n || int(fs.normal.size()) != n || n < 3) return out;
+    for (int i = 0; i < n; ++i) {
+        std::vector<int> near(static_cast<std::size_t>(n));
+        std::iota(near.begin(), near.end(), 0);
+        const int m = std::min(9, n);
+        std::partial_sort(near.begin(), near.begin() + m, near.end(), [&](int a, int b) {
+            return gs(i, a) < gs(i, b) || (gs(i, a) == gs(i, b) && a < b);
+        });
+        for (int a = 0; a < m; ++a)
+            for (int b = a + 1; b < m; ++b) {
+                const int j = near[std::size_t(a)], k = near[std::size_t(b)];
+                if (j == i || k == i) continue;
+                double sine = 0.0;
+                const double area = orientedArea(fs, i, j, k, &sine);
+                if (sine >= 0.5) out.push_back({i, j, k, area > 0.0});
+            }
+    }
+    return out;
+}
+
+double agreement(const std::vector<Triangle>& triangles, const SampleFrames& ft, const std::vector<int>& map) {
+    if (triangles.empty() || ft.position.empty()) return 0.5;
+    double kept = 0.0;
+    for (const Triangle& t : triangles) {
+        double sine = 0.0;
+        const double area = orientedArea(ft, map[std::size_t(t.i)], map[std::size_t(t.j)], map[std::size_t(t.k)], &sine);
+        if (sine < 0.05) kept += 0.5; // collapsed on the target: no vote
+        else if ((area > 0.0) == t.positive) kept += 1.0;
+    }
+    return kept / double(triangles.size());
+}
+
+/// E-step cost: d_iso(s_i, t_j) against the current map, for all i, j.
+Eigen::MatrixXd distortionCosts(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, const std::vector<int>& map) {
+    const Eigen::Index n = gs.rows();
+    // Q(l, j) = gt(map l, j): column j holds target sample j's distances to the images.
+    Eigen::MatrixXd Q(n, n);
+    for (Eigen::Index l = 0; l < n; ++l) Q.row(l) = gt.row(map[std::size_t(l)]);
+    Eigen::MatrixXd cost(n, n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+        // Σ_l |gs(l, i) − Q(l, j)| minus the term l = i, which is |0 − gt(map i, j)|.
+        cost.row(i) = (Q.colwise() - gs.col(i)).cwiseAbs().colwise().sum() - Q.row(i);
+    }
+    return cost / double(std::max<Eigen::Index>(1, n - 1));
+}
+
+/// Greedy M-step refinement: swap the images of two samples while that lowers D_iso.
+void greedySwaps(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, std::vector<int>& map, int sweeps) {
+    const Eigen::Index n = gs.rows();
+    // P(i, l) = gt(map i, map l), kept in step with the swaps.
+    Eigen::MatrixXd P(n, n);
+    for (Eigen::Index i = 0; i < n; ++i)
+        for (Eigen::Index l = 0; l < n; ++l) P(i, l) = gt(map[std::size_t(i)], map[std::size_t(l)]);
+    for (int sweep = 0; sweep < sweeps; ++sweep) {
+        bool changed = false;
+        for (Eigen::Index a = 0; a < n; ++a)
+            for (Eigen::Index b = a + 1; b < n; ++b) {
+                // Change of Σ_l over the pairs (a, l) and (b, l), l ∉ {a, b} (P and gs are
+                // symmetric, so columns stand for rows).
+                double delta = (gs.col(a) - P.col(b)).cwiseAbs().sum() + (gs.col(b) - P.col(a)).cwiseAbs().sum() -
+                               (gs.col(a) - P.col(a)).cwiseAbs().sum() - (gs.col(b) - P.col(b)).cwiseAbs().sum();
+                // Remove the entries l = a and l = b of those four sums.
+                delta -= std::abs(gs(a, a) - P(a, b)) + std::abs(gs(a, b) - P(b, b)) + std::abs(gs(b, a) - P(a, a)) +
+                         std::abs(gs(b, b) - P(b, a));
+                delta += std::abs(gs(a, a) - P(a, a)) + std::abs(gs(a, b) - P(b, a)) + std::abs(gs(b, a) - P(a, b)) +
+                         std::abs(gs(b, b) - P(b, b));
+                if (delta < -1e-12) {
+                    std::swap(map[std::size_t(a)], map[std::size_t(b)]);
+                    P.row(a).swap(P.row(b));
+                    P.col(a).swap(P.col(b));
+                    changed = true;
+                }
+            }
+        if (!changed) break;
+    }
+}
+
+struct Candidate {
+    std::vector<int> map;
+    double d_iso = 0.0, orientation = 0.5;
+    int iterations = 0;
+};
+
+} // namespace
+
+double orientationAgreement(const Eigen::MatrixXd& gs, const SampleFrames& fs, const SampleFrames& ft,
+                            const std::vector<int>& map) {
+    return agreement(localTriangles(gs, fs), ft, map);
+}
+
+SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, const SampleFrames& fs,
+                         const SampleFrames& ft, const MatchOptions& options) {
+    const Eigen::Index n = gs.rows();
+    if (gs.cols() != n || gt.rows() != n || gt.cols() != n)
+        throw std::invalid_argument("matchSamples: the two sample sets must have equal size");
+    if (!gs.allFinite() || !gt.allFinite())
+        throw std::invalid_argument("matchSamples: infinite distances (is a mesh in several pieces?)");
+    SampleMatch out;
+    out.map.resize(std::size_t(n));
+    std::iota(out.map.begin(), out.map.end(), 0);
+    if (n < 2) return out;
+
+    constexpr int kDims = 6;
+    const Eigen::MatrixXd Xs = classicalMDS(gs, kDims), Xt = classicalMDS(gt, kDims);
+    // Axis orders to try: as sorted, and with adjacent near-equal axes swapped (on either side).
+    std::vector<std::array<int, kDims>> orders(1);
+    std::iota(orders[0].begin(), orders[0].end(), 0);
+    for (int k = 0; k + 1 < kDims && orders.size() < 4; ++k) {
+        const auto ratio = [&](const Eigen::MatrixXd& X) {
+            const double a = X.col(k).squaredNorm(), b = X.col(k + 1).squaredNorm();
+            return a > 0.0 ? b / a : 0.0;
+        };
+        if (std::max(ratio(Xs), ratio(Xt)) < 0.8) continue;
+        const std::size_t count = orders.size();
+        for (std::size_t o = 0; o < count; ++o) {
+            auto swapped = orders[o];
+            std::swap(swapped[std::size_t(k)], swapped[std::size_t(k + 1)]);
+            orders.push_back(swapped);
+        }
+    }
+    const std::vector<Triangle> triangles = options.orientation ? localTriangles(gs, fs) : std::vector<Triangle>{};
+    const bool oriented = !triangles.empty() && !ft.position.empty();
+
+    // Every sign pattern and order: a quick nearest-neighbour map scores it; the best few
+    // then get a one-to-one assignment.
+    struct Quick {
+        double score;
+        int signs;
+        std::size_t order;
+    };
+    std::vector<Quick> quick;
+    for (std::size_t o = 0; o < orders.size(); ++o)
+        for (int signs = 0; signs < (1 << kDims); ++signs) {
+            const auto& order = orders[o];
+            Eigen::MatrixXd Y(n, kDims);
+            for (int k = 0; k < kDims; ++k)
+                Y.col(k) = ((signs >> k) & 1 ? -1.0 : 1.0) * Xt.col(order[std::size_t(k)]);
+            std::vector<int> nearest(static_cast<std::size_t>(n));
+            for (Eigen::Index i = 0; i < n; ++i) {
+                Eigen::Index j = 0;
+                (Y.rowwise() - Xs.row(i)).rowwise().squaredNorm().minCoeff(&j);
+                nearest[std::size_t(i)] = int(j);
+            }
+            quick.push_back({isometricDistortion(gs, gt, nearest), signs, o});
+        }
+    std::stable_sort(quick.begin(), quick.end(), [](const Quick& a, const Quick& b) { return a.score < b.score; });
+    const std::size_t keep = std::min<std::size_t>(quick.size(), 8);
+    std::vector<Candidate> starts;
+    for (std::size_t q = 0; q < keep; ++q) {
+        const int signs = quick[q].signs;
+        const auto& order = orders[quick[q].order];
+        Eigen::MatrixXd cost(n, n);
+        for (Eigen::Index i = 0; i < n; ++i)
+            for (Eigen::Index j = 0; j < n; ++j) {
+                double d2 = 0.0;
+                for (int k = 0; k < kDims; ++k) {
+                    const double y = ((signs >> k) & 1 ? -1.0 : 1.0) * Xt(j, order[std::size_t(k)]);
+                    d2 += (Xs(i, k) - y) * (Xs(i, k) - y);
+                }
+                cost(i, j) = std::sqrt(d2);
+            }
+        Candidate c;
+        c.map = solveAssignment(cost).column;
+        c.d_iso = isometricDistortion(gs, gt, c.map);
+        c.orientation = oriented ? agreement(triangles, ft, c.map) : 0.5;
+        starts.push_back(std::move(c));
+    }
+    out.candidates = int(quick.size());
+
+    // Run the EM from the best start; with orientation, from the best orientation-keeping
+    // start too, and keep the orientation-keeping result unless it is clearly worse.
+    const auto em = [&](Candidate c) {
+        std::vector<int> map = c.map;
+        double d = c.d_iso;
+        int it = 0;
+        for (; it < options.max_iterations; ++it) {
+            std::vector<int> next = solveAssignment(distortionCosts(gs, gt, map)).column;
+            greedySwaps(gs, gt, next, 3);
+            const double dn = isometricDistortion(gs, gt, next);
+            if (next == map || dn >= d - 1e-12) break;
+            map = std::move(next);
+            d = dn;
+        }
+        Candidate r;
+        r.map = std::move(map);
+        r.d_iso = d;
+        r.iterations = it;
+        r.orientation = oriented ? agreement(triangles, ft, r.map) : 0.5;
+        return r;
+    };
+    // Every start runs to convergence; the lowest D_iso wins, among the orientation-keeping
+    // results when there are any.
+    Candidate result;
+    bool have = false, haveKept = false;
+    for (const Candidate& start : starts) {
+        Candidate r = em(start);
+        const bool kept = r.orientation > 0.5;
+        if (std::find_if(out.alternatives.begin(), out.alternatives.end(),
+                         [&](const SampleMatch::Alternative& a) { return a.map == r.map; }) == out.alternatives.end())
+            out.alternatives.push_back({r.map, r.d_iso, r.orientation});
+        const bool better = !have || (kept && !haveKept) || (kept == haveKept && r.d_iso < result.d_iso);
+        if (better) {
+            out.initial_d_iso = start.d_iso;
+            result = std::move(r);
+            have = true;
+            haveKept = kept;
+        }
+    }
+    std::stable_sort(out.alternatives.begin(), out.alternatives.end(),
+                     [](const auto& a, const auto& b) { return a.d_iso < b.d_iso; });
+    out.map = std::move(result.map);
+    out.d_iso = result.d_iso;
+    out.iterations = result.iterations;
+    out.orientation = result.orientation;
+    return out;
+}
+
+namespace {
+
+std::vector<Eigen::Vector3d> vertexNormals(const Mesh& mesh) {
+    std::vector<Eigen::Vector3d> n(mesh.vertices.size(), Eigen::Vector3d::Zero());
+    for (const auto& t : mesh.faces) {
+        const Eigen::Vector3d c =
+            (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
+        for (int v : t) n[std::size_t(v)] += c; // area-weighted
+    }
+    for (auto& v : n) {
+        const double len = v.norm();
+        if (len > 0.0) v /= len;
+    }
+    return n;
+}
+
+/// One side of the problem: samples, their normalised distances, their frames.
+struct Side {
+    Samples samples;
+    SampleDistances distances;
+    double diameter = 1.0;
+    SampleFrames frames;
+    std::function<SampleDistances(const std::vector<int>&)> measure; ///< unnormalised distances
+};
+
+void check(const Mesh& mesh, const char* which) {
+    if (mesh.vertices.size() < 4 || mesh.faces.empty())
+        throw std::invalid_argument(std::string("matchMeshes: the ") + which + " mesh has too few vertices or no faces");
+}
+
+double seconds(std::chrono::steady_clock::time_point& t) {
+    const auto now = std::chrono::steady_clock::now();
+    const double s = std::chrono::duration<double>(now - t).count();
+    t = now;
+    return s;
+}
+
+} // namespace
+
+namespace {
+
+/// The component with the most faces, with the original index of each of its vertices.
+struct Piece {
+    Mesh mesh;
+    std::vector<int> original;
+    bool whole = true;
+};
+
+Piece mainPiece(const Mesh& mesh) {
+    Piece p;
+    int count = 0;
+    const std::vector<int> label = faceComponents(mesh, &count);
+    std::vector<std::size_t> size(std::size_t(std::max(count, 1)), 0);
+    for (int l : label) ++size[std::size_t(l)];
+    const int keep = int(std::max_element(size.begin(), size.end()) - size.begin());
+    std::vector<int> index(mesh.vertices.size(), -1);
+    for (std::size_t f = 0; f < mesh.faces.size(); ++f)
+        if (label[f] == keep)
+            for (int v : mesh.faces[f]) index[std::size_t(v)] = 0;
+    for (std::size_t v = 0; v < mesh.vertices.size(); ++v)
+        if (index[v] == 0) {
+            index[v] = int(p.original.size());
+            p.original.push_back(int(v));
+            p.mesh.vertices.push_back(mesh.vertices[v]);
+        }
+    for (std::size_t f = 0; f < mesh.faces.size(); ++f)
+        if (label[f] == keep) {
+            const auto& t = mesh.faces[f];
+            p.mesh.faces.push_back({index[std::size_t(t[0])], index[std::size_t(t[1])], index[std::size_t(t[2])]});
+        }
+    p.whole = p.original.size() == mesh.vertices.size();
+    return p;
+}
+
+Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions& options);
+
+} // namespace
+
+Match matchMeshes(const Mesh& source, const Mesh& target, const MatchOptions& options) {
+    check(source, "source");
+    check(target, "target");
+    const Piece ps = mainPiece(source), pt = mainPiece(target);
+    if (ps.whole && pt.whole) return matchConnected(source, target, options);
+    // Match the largest pieces; vertices elsewhere take the image of the nearest matched one.
+    check(ps.mesh, "source");
+    check(pt.mesh, "target");
+    Match m = matchConnected(ps.mesh, pt.mesh, options);
+    for (int& v : m.source_samples) v = ps.original[std::size_t(v)];
+    for (int& v : m.target_samples) v = pt.original[std::size_t(v)];
+    std::vector<int> dense(source.vertices.size(), -1);
+    for (std::size_t k = 0; k < ps.original.size(); ++k)
+        dense[std::size_t(ps.original[k])] = pt.original[std::size_t(m.dense[k])];
+    std::vector<int> others;
+    for (std::size_t v = 0; v < source.vertices.size(); ++v)
+        if (dense[v] < 0) others.push_back(int(v));
+    const std::vector<int> nearest = closestVertices(source, others, ps.mesh);
+    for (std::size_t k = 0; k < others.size(); ++k)
+        dense[std::size_t(others[k])] = dense[std::size_t(ps.original[std::size_t(nearest[k])])];
+    m.dense = std::move(dense);
+    return m;
+}
+
+namespace {
+
+Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions& options) {
+    const auto stage = [&](const char* name) {
+        if (options.on_stage) options.on_stage(name);
+    };
+    Match out;
+    auto clock = std::chrono::steady_clock::now();
+
+    stage("sample");
+    const GeodesicSolver gs(source), gt(target);
+    int count = options.samples > 0 ? options.samples
+                                    : defaultSampleCount(std::max(source.vertices.size(), target.vertices.size()));
+    count = int(std::min<std::size_t>({std::size_t(count), source.vertices.size(), target.vertices.size()}));
+    Side S, T;
+    S.samples = farthestPointSamples(gs, source.vertices.size(), count, extremeVertex(source));
+    T.samples = farthestPointSamples(gt, target.vertices.size(), count, extremeVertex(target));
+    count = int(std::min(S.samples.vertices.size(), T.samples.vertices.size()));
+    S.samples.vertices.resize(std::size_t(count));
+    T.samples.vertices.resize(std::size_t(count));
+    out.source_samples = S.samples.vertices;
+    out.target_samples = T.samples.vertices;
+    out.source_radius = S.samples.radius;
+    out.target_radius = T.samples.radius;
+    out.seconds.sampling = seconds(clock);
+
+    stage(options.distance == DistanceKind::Biharmonic ? "biharmonic distances" : "geodesic distances");
+    for (auto [side, mesh, solver] : {std::tuple{&S, &source, &gs}, std::tuple{&T, &target, &gt}}) {
+        if (options.distance == DistanceKind::Biharmonic) {
+            auto b = std::make_shared<BiharmonicDistance>(*mesh, options.eigenpairs);
+            side->measure = [b](const std::vector<int>& v) { return b->sampleDistances(v); };
+        } else {
+            side->measure = [solver = solver](const std::vector<int>& v) { return solver->sampleDistances(v); };
+        }
+        side->distances = side->measure(side->samples.vertices);
+        float diameter = 0.0f;
+        const auto& rows = side->distances.rows;
+        for (Eigen::Index k = 0; k < rows.size(); ++k)
+            if (std::isfinite(rows.data()[k])) diameter = std::max(diameter, rows.data()[k]);
+        side->diameter = diameter > 0.0f ? double(diameter) : 1.0;
+        side->distances.between /= side->diameter;
+        side->distances.rows /= float(side->diameter);
+        const auto normals = vertexNormals(*mesh);
+        for (int v : side->samples.vertices) {
+            side->frames.position.push_back(mesh->vertices[std::size_t(v)]);
+            side->frames.normal.push_back(normals[std::size_t(v)]);
+        }
+    }
+    out.source_diameter = S.diameter;
+    out.target_diameter = T.diameter;
+    out.seconds.distances = seconds(clock);
+
+    stage("match samples");
+    const SampleMatch sm = matchSamples(S.distances.between, T.distances.between, S.frames, T.frames, options);
+    out.sample_map = sm.map;
+    out.d_iso = sm.d_iso;
+    out.initial_d_iso = sm.initial_d_iso;
+    out.iterations = sm.iterations;
+    out.candidates = sm.candidates;
+    out.orientation = sm.orientation;
+    out.seconds.em = seconds(clock);
+
+    stage("dense map");
+    // Each close EM result is made dense, its anchors moved to where the dense fit puts the
+    // source samples (which removes the offset between the two sample sets), and scored by
+    // the D_iso of those refined anchors: less noisy than the samples' own D_iso, it tells a
+    // map from its near-isometric flips (front/back on a body) that the EM cannot.
+    DenseMapOptions dense;
+    dense.anchors = options.dense_anchors;
+    struct Refined {
+        std::vector<int> dense, anchors;
+        double d_iso = 0.0;
+    };
+    const auto refine = [&](const std::vector<int>& map) {
+        DistanceRows images(T.distances.rows.rows(), T.distances.rows.cols());
+        for (int k = 0; k < count; ++k) images.row(k) = T.distances.rows.row(map[std::size_t(k)]);
+        const std::vector<int> first = denseMap(S.distances.rows, images, dense);
+        Refined r;
+        for (int v : S.samples.vertices) r.anchors.push_back(first[std::size_t(v)]);
+        SampleDistances moved = T.measure(r.anchors);
+        moved.between /= T.diameter;
+        moved.rows /= float(T.diameter);
+        std::vector<int> identity(static_cast<std::size_t>(count));
+        std::iota(identity.begin(), identity.end(), 0);
+        r.d_iso = isometricDistortion(S.distances.between, moved.between, identity);
+        r.dense = denseMap(S.distances.rows, moved.rows, dense);
+        return r;
+    };
+    std::vector<const SampleMatch::Alternative*> close;
+    const bool anyKept = std::any_of(sm.alternatives.begin(), sm.alternatives.end(),
+                                     [](const auto& a) { return a.orientation > 0.5; });
+    double bestD = std::numeric_limits<double>::infinity();
+    for (const auto& a : sm.alternatives)
+        if (!anyKept || a.orientation > 0.5) bestD = std::min(bestD, a.d_iso);
+    for (const auto& a : sm.alternatives)
+        if ((!anyKept || a.orientation > 0.5) && a.d_iso <= 1.05 * bestD && close.size() < 4) close.push_back(&a);
+    // The refined D_iso still ties a map with its near-isometric flips within a few percent;
+    // among those within 3% of the lowest, the one that keeps the orientation best wins.
+    std::vector<Refined> refined;
+    for (const auto* a : close) refined.push_back(refine(a->map));
+    double lowest = std::numeric_limits<double>::infinity();
+    for (const Refined& r : refined) lowest = std::min(lowest, r.d_iso);
+    Refined best;
+    int chosen = -1;
+    for (std::size_t c = 0; c < close.size(); ++c)
+        if (refined[c].d_iso <= 1.03 * lowest && (chosen < 0 || close[c]->orientation > close[std::size_t(chosen)]->orientation))
+            chosen = int(c);
+    if (chosen >= 0) {
+        best = std::move(refined[std::size_t(chosen)]);
+        out.sample_map = close[std::size_t(chosen)]->map;
+        out.d_iso = close[std::size_t(chosen)]->d_iso;
+        out.orientation = close[std::size_t(chosen)]->orientation;
+    }
+    if (close.empty()) best = refine(sm.map);
+    out.refined_d_iso = best.d_iso;
+    out.dense = std::move(best.dense);
+    out.seconds.dense = seconds(clock);
+    return out;
+}
+
+} // namespace
+
+} // namespace topomatch

@@ -1,0 +1,117 @@
+// Dense maps from matched anchors, and nearest-vertex transfer.
+#include "topomatch/transfer.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <stdexcept>
+
+namespace topomatch {
+
+namespace {
+/// Column of the smallest entry of a row (the anchor's own vertex), lowest on ties.
+int argminOfRow(const DistanceRows& rows, Eigen::Index k) {
+    Eigen::Index at = 0;
+    rows.row(k).minCoeff(&at);
+    return int(at);
+}
+} // namespace
+
+std::vector<int> denseMap(const DistanceRows& source, const DistanceRows& target, const DenseMapOptions& options) {
+    const Eigen::Index m = source.rows(), ns = source.cols(), nt = target.cols();
+    if (target.rows() != m) throw std::invalid_argument("denseMap: the two sides need the same anchors");
+    if (m == 0 || nt == 0) throw std::invalid_argument("denseMap: no anchors or no target vertices");
+    constexpr float inf = std::numeric_limits<float>::infinity();
+
+    // The nearest anchor of every source vertex, and the vertices each anchor is nearest to.
+    std::vector<int> nearest(std::size_t(ns), -1);
+    for (Eigen::Index v = 0; v < ns; ++v) {
+        float best = inf;
+        for (Eigen::Index k = 0; k < m; ++k)
+            if (source(k, v) < best) best = source(k, v), nearest[std::size_t(v)] = int(k);
+    }
+    std::vector<std::vector<int>> group(static_cast<std::size_t>(m));
+    for (Eigen::Index v = 0; v < ns; ++v)
+        if (nearest[std::size_t(v)] >= 0) group[std::size_t(nearest[std::size_t(v)])].push_back(int(v));
+    // The target's sampling radius: the farthest any target vertex is from its nearest image.
+    float radius = 0.0f;
+    for (Eigen::Index w = 0; w < nt; ++w) {
+        const float d = target.col(w).minCoeff();
+        if (std::isfinite(d)) radius = std::max(radius, d);
+    }
+    std::vector<int> anchorVertex(static_cast<std::size_t>(m));
+    for (Eigen::Index k = 0; k < m; ++k) anchorVertex[std::size_t(k)] = argminOfRow(source, k);
+    const int K = int(std::clamp<Eigen::Index>(options.anchors, 1, m));
+
+    std::vector<int> out(std::size_t(ns), 0);
+    tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, m, 1), [&](const auto& range) {
+        for (Eigen::Index g = range.begin(); g != range.end(); ++g) {
+            const std::vector<int>& members = group[std::size_t(g)];
+            if (members.empty()) continue;
+            // The K anchors nearest to this group's anchor (itself first).
+            std::vector<int> anchors(static_cast<std::size_t>(m));
+            std::iota(anchors.begin(), anchors.end(), 0);
+            const int a0 = anchorVertex[std::size_t(g)];
+            std::partial_sort(anchors.begin(), anchors.begin() + K, anchors.end(), [&](int a, int b) {
+                const float da = source(a, a0), db = source(b, a0);
+                return da < db || (da == db && a < b);
+            });
+            anchors.resize(std::size_t(K));
+            // Candidates: target vertices about as far from the group anchor's image.
+            float reach = 0.0f;
+            for (int v : members) reach = std::max(reach, source(g, v));
+            reach += float(options.margin) * radius;
+            std::vector<int> candidates;
+            for (Eigen::Index w = 0; w < nt; ++w)
+                if (target(g, w) <= reach) candidates.push_back(int(w));
+            if (candidates.empty()) {
+                for (int v : members) out[std::size_t(v)] = argminOfRow(target, g);
+                continue;
+            }
+            // Gather both sides' descriptors contiguously, then the L1 fits.
+            const std::size_t nc = candidates.size();
+            std::vector<float> td(nc * std::size_t(K));
+            for (std::size_t c = 0; c < nc; ++c)
+                for (int a = 0; a < K; ++a) td[c * std::size_t(K) + std::size_t(a)] = target(anchors[std::size_t(a)], candidates[c]);
+            std::vector<float> sd(static_cast<std::size_t>(K));
+            for (int v : members) {
+                for (int a = 0; a < K; ++a) sd[std::size_t(a)] = source(anchors[std::size_t(a)], v);
+                float best = inf;
+                int bestW = candidates[0];
+                for (std::size_t c = 0; c < nc; ++c) {
+                    const float* t = &td[c * std::size_t(K)];
+                    float cost = 0.0f;
+                    for (int a = 0; a < K; ++a) cost += std::abs(sd[std::size_t(a)] - t[a]);
+                    if (cost < best) best = cost, bestW = candidates[c];
+                }
+                out[std::size_t(v)] = bestW;
+            }
+        }
+    });
+    return out;
+}
+
+std::vector<int> closestVertices(const Mesh& from, const std::vector<int>& vertices, const Mesh& to) {
+    if (to.vertices.empty()) throw std::invalid_argument("closestVertices: the target mesh has no vertices");
+    std::vector<int> out;
+    out.reserve(vertices.size());
+    for (int v : vertices) {
+        if (v < 0 || std::size_t(v) >= from.vertices.size())
+            throw std::out_of_range("closestVertices: vertex out of range");
+        const Eigen::Vector3d& p = from.vertices[std::size_t(v)];
+        double best = std::numeric_limits<double>::infinity();
+        int bestW = 0;
+        for (std::size_t w = 0; w < to.vertices.size(); ++w) {
+            const double d = (to.vertices[w] - p).squaredNorm();
+            if (d < best) best = d, bestW = int(w);
+        }
+        out.push_back(bestW);
+    }
+    return out;
+}
+
+} // namespace topomatch

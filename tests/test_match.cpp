@@ -1,0 +1,104 @@
+// The EM matcher: MDS, D_iso, and a shape matched onto a permuted, rigidly moved copy.
+#include "topomatch/geodesic.h"
+#include "topomatch/match.h"
+#include "topomatch/shapes.h"
+
+#include <doctest/doctest.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <numeric>
+#include <random>
+
+using namespace topomatch;
+
+TEST_CASE("classical MDS recovers a planar point set up to rigid motion") {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const int n = 40;
+    Eigen::MatrixXd P(n, 2);
+    for (int i = 0; i < n; ++i) P(i, 0) = 3.0 * u(rng), P(i, 1) = u(rng);
+    Eigen::MatrixXd D(n, n);
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) D(i, j) = (P.row(i) - P.row(j)).norm();
+    const Eigen::MatrixXd X = classicalMDS(D, 6);
+    // The distances are reproduced, and the axes past the plane's two are empty.
+    double worst = 0.0;
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) worst = std::max(worst, std::abs((X.row(i) - X.row(j)).norm() - D(i, j)));
+    CHECK(worst < 1e-9);
+    CHECK(X.rightCols(4).norm() < 1e-6);
+    // The first axis is the long one (extent 3 against 1).
+    CHECK(X.col(0).squaredNorm() > 4.0 * X.col(1).squaredNorm());
+    // Procrustes: an orthogonal map and a translation carry the centred input onto X.
+    const Eigen::MatrixXd A = P.rowwise() - P.colwise().mean(), B = X.leftCols(2);
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A.transpose() * B, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const Eigen::Matrix2d R = svd.matrixU() * svd.matrixV().transpose();
+    CHECK((A * R - B).norm() < 1e-9);
+}
+
+TEST_CASE("D_iso is zero for an isometry and counts each mismatched pair") {
+    Eigen::MatrixXd g(3, 3);
+    g << 0, 0.2, 0.5, 0.2, 0, 0.4, 0.5, 0.4, 0;
+    CHECK(isometricDistortion(g, g, {0, 1, 2}) == 0.0);
+    // Swapping 0 and 1: pairs (0,2) and (1,2) become |0.5 − 0.4| and |0.4 − 0.5|, (0,1) stays.
+    CHECK(isometricDistortion(g, g, {1, 0, 2}) == doctest::Approx((0.1 + 0.1) * 2 / 6.0));
+}
+
+namespace {
+/// An asymmetric figure: a body with limbs of different lengths and directions.
+Mesh figure() {
+    return makeCapsuleUnion({{{0, 0, 0}, {0, 0, 1.2}, 0.25},
+                             {{0, 0, 1.0}, {0.9, 0.1, 1.3}, 0.12},
+                             {{0, 0, 1.0}, {-0.5, 0.3, 0.6}, 0.12},
+                             {{0, 0, 0}, {0.3, -0.2, -0.9}, 0.14},
+                             {{0, 0, 1.2}, {0, 0.15, 1.55}, 0.18}},
+                            0.05);
+}
+} // namespace
+
+TEST_CASE("a shape matches a permuted, rigidly moved copy of itself exactly") {
+    const Mesh a = figure();
+    REQUIRE(a.vertices.size() > 2000);
+    // The copy: vertices shuffled, then rotated and shifted.
+    std::vector<int> perm(a.vertices.size());
+    std::iota(perm.begin(), perm.end(), 0);
+    std::shuffle(perm.begin(), perm.end(), std::mt19937(3)); // a's vertex v is b's perm[v]
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    Mesh b;
+    b.vertices.resize(a.vertices.size());
+    for (std::size_t v = 0; v < a.vertices.size(); ++v)
+        b.vertices[std::size_t(perm[v])] = R * a.vertices[v] + Eigen::Vector3d(5, -2, 1);
+    for (const auto& t : a.faces) b.faces.push_back({perm[std::size_t(t[0])], perm[std::size_t(t[1])], perm[std::size_t(t[2])]});
+
+    MatchOptions o;
+    o.samples = 60;
+    const Match m = matchMeshes(a, b, o);
+    REQUIRE(m.dense.size() == a.vertices.size());
+    CHECK(m.d_iso < 1e-6);
+    CHECK(m.orientation > 0.9);
+    std::size_t samplesRight = 0;
+    for (std::size_t k = 0; k < m.source_samples.size(); ++k)
+        samplesRight += m.target_samples[std::size_t(m.sample_map[k])] == perm[std::size_t(m.source_samples[k])];
+    CHECK(samplesRight == m.source_samples.size());
+    std::size_t right = 0;
+    for (std::size_t v = 0; v < a.vertices.size(); ++v) right += m.dense[v] == perm[v];
+    MESSAGE("dense map: " << right << " of " << a.vertices.size() << " vertices exact");
+    CHECK(double(right) >= 0.99 * double(a.vertices.size()));
+    // Where not exact, off by about an edge at most.
+    const GeodesicSolver g(b);
+    double worst = 0.0;
+    for (std::size_t v = 0; v < a.vertices.size(); ++v)
+        if (m.dense[v] != perm[v]) worst = std::max(worst, g.distance(m.dense[v], {perm[v]}));
+    CHECK(worst < 0.1);
+    // Deterministic.
+    CHECK(matchMeshes(a, b, o).dense == m.dense);
+}
+
+TEST_CASE("the matcher rejects meshes it cannot sample") {
+    Mesh tiny;
+    tiny.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    tiny.faces = {{0, 1, 2}};
+    CHECK_THROWS_AS(matchMeshes(tiny, makeSphere(1.0, 2)), std::invalid_argument);
+}
