@@ -126,3 +126,51 @@ TEST_CASE("bad input and usage exit with 2, one line on stderr, no output file")
     }
     CHECK(dir.fileCount() == 3); // only the inputs made above: no temporary files left
 }
+
+TEST_CASE("match and eval: a figure onto itself scores zero, and the maps have every vertex") {
+    TempDir dir;
+    const std::string mesh = kData + "/figure_free.off";
+    auto r = runCli("match " + mesh + " " + mesh + " -o " + (dir / "m.txt") + " --side none --samples 40 --json " +
+                        (dir / "m.json"),
+                    dir);
+    REQUIRE(r.code == 0);
+    CHECK(r.err.empty());
+    const auto m = readJson(dir / "m.json");
+    CHECK(m["samples"] == 40);
+    CHECK(m["D_iso"].get<double>() < 1e-9);
+    for (const char* k : {"sampling_radius", "seconds", "side", "distance"}) CHECK(m.contains(k));
+    const std::size_t vertices = m["source"]["vertices"].get<std::size_t>();
+    const std::string map = testutil::readFile(dir / "m.txt");
+    CHECK(testutil::lineCount(map) == int(vertices) + 3); // 3 comment lines
+    CHECK(testutil::lineCount(testutil::readFile(dir / "m.sparse.txt")) == 40 + 3);
+
+    r = runCli("eval --source " + mesh + " --target " + mesh + " --map " + (dir / "m.txt") +
+                   " --gt identity --json " + (dir / "e.json"),
+               dir);
+    REQUIRE(r.code == 0);
+    const auto e = readJson(dir / "e.json");
+    CHECK(e["mean_error"].get<double>() < 1e-3);
+    CHECK(e["mean_error_sym"].get<double>() < 1e-3);
+    CHECK(e["curve"].size() == 26);
+    for (const char* k : {"D_grd", "D_grd_normalized", "evaluated"}) CHECK(e.contains(k));
+}
+
+TEST_CASE("match and eval refuse what they cannot do, with exit code 2 and no output") {
+    TempDir dir;
+    const std::string mesh = kData + "/sphere.off";
+    auto r = runCli("match " + mesh + " " + mesh + " -o " + (dir / "m.txt"), dir); // --side auto
+    CHECK(r.code == 2);
+    CHECK(r.err.find("--side none") != std::string::npos);
+    CHECK(dir.fileCount() == 0);
+    r = runCli("match " + mesh + " " + (dir / "missing.off") + " -o " + (dir / "m.txt") + " --side none", dir);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("missing.off") != std::string::npos);
+    CHECK(dir.fileCount() == 0);
+    // A map with an index out of range.
+    {
+        std::ofstream(dir / "bad.txt") << "# comment\n0 1\n1 999999\n";
+    }
+    r = runCli("eval --source " + mesh + " --target " + mesh + " --map " + (dir / "bad.txt") + " --gt identity", dir);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("bad.txt:3") != std::string::npos);
+}
