@@ -66,8 +66,10 @@ double isometricDistortion(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt,
 
 namespace {
 
-/// Local triangles of the source samples: each sample with pairs of its 4 nearest samples
-/// that span a proper angle at it (sin ≥ 0.3).
+/// Local triangles of the source samples: each sample with pairs of its 3rd to 12th nearest
+/// samples that span a proper angle at it (sin ≥ 0.6). The nearest ones are left out: the
+/// two sample sets are offset by up to half a spacing, which turns small triangles at
+/// random; with these, a correct map keeps about 80% and its mirror about 20% (FAUST_r).
 struct Triangle {
     int i, j, k;
     bool positive;
@@ -89,17 +91,17 @@ std::vector<Triangle> localTriangles(const Eigen::MatrixXd& gs, const SampleFram
     for (int i = 0; i < n; ++i) {
         std::vector<int> near(static_cast<std::size_t>(n));
         std::iota(near.begin(), near.end(), 0);
-        const int m = std::min(9, n);
+        const int m = std::min(13, n);
         std::partial_sort(near.begin(), near.begin() + m, near.end(), [&](int a, int b) {
             return gs(i, a) < gs(i, b) || (gs(i, a) == gs(i, b) && a < b);
         });
-        for (int a = 0; a < m; ++a)
+        for (int a = std::min(3, m - 2); a < m; ++a)
             for (int b = a + 1; b < m; ++b) {
                 const int j = near[std::size_t(a)], k = near[std::size_t(b)];
                 if (j == i || k == i) continue;
                 double sine = 0.0;
                 const double area = orientedArea(fs, i, j, k, &sine);
-                if (sine >= 0.5) out.push_back({i, j, k, area > 0.0});
+                if (sine >= 0.6) out.push_back({i, j, k, area > 0.0});
             }
     }
     return out;
@@ -115,6 +117,33 @@ double agreement(const std::vector<Triangle>& triangles, const SampleFrames& ft,
         else if ((area > 0.0) == t.positive) kept += 1.0;
     }
     return kept / double(triangles.size());
+}
+
+/// Orientation cost of s_i ↔ t_j against the current map: the fraction of s_i's local
+/// triangles (s_i, s_a, s_b) whose images (t_j, t_map(a), t_map(b)) turn the other way about
+/// t_j's normal. `first[i]` indexes s_i's triangles in `triangles` (grouped by i).
+Eigen::MatrixXd orientationCosts(const std::vector<Triangle>& triangles, const std::vector<std::size_t>& first,
+                                 const SampleFrames& ft, const std::vector<int>& map) {
+    const Eigen::Index n = Eigen::Index(map.size());
+    Eigen::MatrixXd cost = Eigen::MatrixXd::Constant(n, n, 0.5);
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const std::size_t begin = first[std::size_t(i)], end = first[std::size_t(i) + 1];
+        if (begin == end) continue;
+        for (Eigen::Index j = 0; j < n; ++j) {
+            const Eigen::Vector3d& p = ft.position[std::size_t(j)];
+            const Eigen::Vector3d& nj = ft.normal[std::size_t(j)];
+            double turned = 0.0;
+            for (std::size_t t = begin; t < end; ++t) {
+                const Eigen::Vector3d a = ft.position[std::size_t(map[std::size_t(triangles[t].j)])] - p;
+                const Eigen::Vector3d b = ft.position[std::size_t(map[std::size_t(triangles[t].k)])] - p;
+                const double side = a.cross(b).dot(nj);
+                if (side == 0.0) turned += 0.5;
+                else if ((side > 0.0) != triangles[t].positive) turned += 1.0;
+            }
+            cost(i, j) = turned / double(end - begin);
+        }
+    }
+    return cost;
 }
 
 /// E-step cost: d_iso(s_i, t_j) against the current map, for all i, j.
@@ -233,21 +262,18 @@ SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, c
     std::stable_sort(quick.begin(), quick.end(), [](const Quick& a, const Quick& b) { return a.score < b.score; });
     const std::size_t keep = std::min<std::size_t>(quick.size(), 8);
     std::vector<Candidate> starts;
+    const auto embeddingCost = [&](const Eigen::MatrixXd& Y) {
+        Eigen::MatrixXd cost(n, n);
+        for (Eigen::Index i = 0; i < n; ++i) cost.row(i) = (Y.rowwise() - Xs.row(i)).rowwise().norm().transpose();
+        return cost;
+    };
     for (std::size_t q = 0; q < keep; ++q) {
         const int signs = quick[q].signs;
         const auto& order = orders[quick[q].order];
-        Eigen::MatrixXd cost(n, n);
-        for (Eigen::Index i = 0; i < n; ++i)
-            for (Eigen::Index j = 0; j < n; ++j) {
-                double d2 = 0.0;
-                for (int k = 0; k < kDims; ++k) {
-                    const double y = ((signs >> k) & 1 ? -1.0 : 1.0) * Xt(j, order[std::size_t(k)]);
-                    d2 += (Xs(i, k) - y) * (Xs(i, k) - y);
-                }
-                cost(i, j) = std::sqrt(d2);
-            }
+        Eigen::MatrixXd Y(n, kDims);
+        for (int k = 0; k < kDims; ++k) Y.col(k) = ((signs >> k) & 1 ? -1.0 : 1.0) * Xt.col(order[std::size_t(k)]);
         Candidate c;
-        c.map = solveAssignment(cost).column;
+        c.map = solveAssignment(embeddingCost(Y)).column;
         c.d_iso = isometricDistortion(gs, gt, c.map);
         c.orientation = oriented ? agreement(triangles, ft, c.map) : 0.5;
         starts.push_back(std::move(c));
@@ -256,21 +282,33 @@ SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, c
 
     // Run the EM from the best start; with orientation, from the best orientation-keeping
     // start too, and keep the orientation-keeping result unless it is clearly worse.
+    // With orientation, the EM's likelihood also weighs how each correspondence keeps the
+    // turning sense of its neighbours' images: P ∝ exp(−d_iso − w·turned), w = the option.
+    const double w = oriented ? options.orientation_weight : 0.0;
+    std::vector<std::size_t> first(std::size_t(n) + 1, 0);
+    for (const Triangle& t : triangles) ++first[std::size_t(t.i) + 1];
+    for (std::size_t i = 0; i < std::size_t(n); ++i) first[i + 1] += first[i];
+    const auto objective = [&](const std::vector<int>& m) {
+        const double d = isometricDistortion(gs, gt, m);
+        return w > 0.0 ? d + w * (1.0 - agreement(triangles, ft, m)) : d;
+    };
     const auto em = [&](Candidate c) {
         std::vector<int> map = c.map;
-        double d = c.d_iso;
+        double J = objective(map);
         int it = 0;
         for (; it < options.max_iterations; ++it) {
-            std::vector<int> next = solveAssignment(distortionCosts(gs, gt, map)).column;
+            Eigen::MatrixXd cost = distortionCosts(gs, gt, map);
+            if (w > 0.0) cost += w * orientationCosts(triangles, first, ft, map);
+            std::vector<int> next = solveAssignment(cost).column;
             greedySwaps(gs, gt, next, 3);
-            const double dn = isometricDistortion(gs, gt, next);
-            if (next == map || dn >= d - 1e-12) break;
+            const double Jn = objective(next);
+            if (next == map || Jn >= J - 1e-12) break;
             map = std::move(next);
-            d = dn;
+            J = Jn;
         }
         Candidate r;
+        r.d_iso = isometricDistortion(gs, gt, map);
         r.map = std::move(map);
-        r.d_iso = d;
         r.iterations = it;
         r.orientation = oriented ? agreement(triangles, ft, r.map) : 0.5;
         return r;
@@ -321,11 +359,22 @@ std::vector<Eigen::Vector3d> vertexNormals(const Mesh& mesh) {
 /// One side of the problem: samples, their normalised distances, their frames.
 struct Side {
     Samples samples;
-    SampleDistances distances;
-    double diameter = 1.0;
+    SampleDistances distances; ///< for the EM (geodesic or biharmonic), over their maximum
+    SampleDistances geodesic;  ///< for the dense map, over the geodesic diameter
+    double diameter = 1.0;     ///< geodesic
     SampleFrames frames;
-    std::function<SampleDistances(const std::vector<int>&)> measure; ///< unnormalised distances
 };
+
+/// Distances over their largest finite value (returned).
+double normalise(SampleDistances& d) {
+    float top = 0.0f;
+    for (Eigen::Index k = 0; k < d.rows.size(); ++k)
+        if (std::isfinite(d.rows.data()[k])) top = std::max(top, d.rows.data()[k]);
+    const double scale = top > 0.0f ? double(top) : 1.0;
+    d.between /= scale;
+    d.rows /= float(scale);
+    return scale;
+}
 
 void check(const Mesh& mesh, const char* which) {
     if (mesh.vertices.size() < 4 || mesh.faces.empty())
@@ -432,20 +481,17 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
 
     stage(options.distance == DistanceKind::Biharmonic ? "biharmonic distances" : "geodesic distances");
     for (auto [side, mesh, solver] : {std::tuple{&S, &source, &gs}, std::tuple{&T, &target, &gt}}) {
+        // The dense map always fits geodesic distances: biharmonic ones are blurred below
+        // the wavelength of the last eigenfunction kept, which is longer than the spacing
+        // of the samples (FAUST_r, 100 pairs: about 4 spacings).
+        side->geodesic = solver->sampleDistances(side->samples.vertices);
+        side->diameter = normalise(side->geodesic);
         if (options.distance == DistanceKind::Biharmonic) {
-            auto b = std::make_shared<BiharmonicDistance>(*mesh, options.eigenpairs);
-            side->measure = [b](const std::vector<int>& v) { return b->sampleDistances(v); };
+            side->distances = BiharmonicDistance(*mesh, options.eigenpairs).sampleDistances(side->samples.vertices);
+            normalise(side->distances);
         } else {
-            side->measure = [solver = solver](const std::vector<int>& v) { return solver->sampleDistances(v); };
+            side->distances = side->geodesic;
         }
-        side->distances = side->measure(side->samples.vertices);
-        float diameter = 0.0f;
-        const auto& rows = side->distances.rows;
-        for (Eigen::Index k = 0; k < rows.size(); ++k)
-            if (std::isfinite(rows.data()[k])) diameter = std::max(diameter, rows.data()[k]);
-        side->diameter = diameter > 0.0f ? double(diameter) : 1.0;
-        side->distances.between /= side->diameter;
-        side->distances.rows /= float(side->diameter);
         const auto normals = vertexNormals(*mesh);
         for (int v : side->samples.vertices) {
             side->frames.position.push_back(mesh->vertices[std::size_t(v)]);
@@ -478,18 +524,18 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
         double d_iso = 0.0;
     };
     const auto refine = [&](const std::vector<int>& map) {
-        DistanceRows images(T.distances.rows.rows(), T.distances.rows.cols());
-        for (int k = 0; k < count; ++k) images.row(k) = T.distances.rows.row(map[std::size_t(k)]);
-        const std::vector<int> first = denseMap(S.distances.rows, images, dense);
+        DistanceRows images(T.geodesic.rows.rows(), T.geodesic.rows.cols());
+        for (int k = 0; k < count; ++k) images.row(k) = T.geodesic.rows.row(map[std::size_t(k)]);
+        const std::vector<int> first = denseMap(S.geodesic.rows, images, dense);
         Refined r;
         for (int v : S.samples.vertices) r.anchors.push_back(first[std::size_t(v)]);
-        SampleDistances moved = T.measure(r.anchors);
+        SampleDistances moved = gt.sampleDistances(r.anchors);
         moved.between /= T.diameter;
         moved.rows /= float(T.diameter);
         std::vector<int> identity(static_cast<std::size_t>(count));
         std::iota(identity.begin(), identity.end(), 0);
-        r.d_iso = isometricDistortion(S.distances.between, moved.between, identity);
-        r.dense = denseMap(S.distances.rows, moved.rows, dense);
+        r.d_iso = isometricDistortion(S.geodesic.between, moved.between, identity);
+        r.dense = denseMap(S.geodesic.rows, moved.rows, dense);
         return r;
     };
     std::vector<const SampleMatch::Alternative*> close;

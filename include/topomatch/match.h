@@ -38,6 +38,7 @@ struct MatchOptions {
     int eigenpairs = 100;            ///< biharmonic: non-constant eigenpairs used
     int max_iterations = 30;         ///< EM iterations at most
     bool orientation = true;         ///< prefer maps that keep the surfaces' orientation
+    double orientation_weight = 0.03; ///< weight of turned neighbour triangles in the EM's cost
     int dense_anchors = 12;          ///< matched samples each dense correspondence is fitted to
     std::function<void(const std::string& stage)> on_stage; ///< called as each stage begins
 };
