@@ -8,6 +8,7 @@
 #include "topomatch/transfer.h"
 
 #include <Eigen/Eigenvalues>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <functional>
@@ -160,9 +161,31 @@ Eigen::MatrixXd distortionCosts(const Eigen::MatrixXd& gs, const Eigen::MatrixXd
     return cost / double(std::max<Eigen::Index>(1, n - 1));
 }
 
-/// Greedy M-step refinement: swap the images of two samples while that lowers D_iso.
-void greedySwaps(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, std::vector<int>& map, int sweeps) {
+/// For each target sample, its `count` nearest other target samples (by gt, then index).
+std::vector<std::vector<int>> nearestSamples(const Eigen::MatrixXd& gt, int count) {
+    const int n = int(gt.rows());
+    std::vector<std::vector<int>> out(static_cast<std::size_t>(n));
+    for (int t = 0; t < n; ++t) {
+        std::vector<int> order(static_cast<std::size_t>(n));
+        std::iota(order.begin(), order.end(), 0);
+        const int m = std::min(count + 1, n);
+        std::partial_sort(order.begin(), order.begin() + m, order.end(), [&](int a, int b) {
+            return gt(t, a) < gt(t, b) || (gt(t, a) == gt(t, b) && a < b);
+        });
+        for (int k = 0; k < m; ++k)
+            if (order[std::size_t(k)] != t) out[std::size_t(t)].push_back(order[std::size_t(k)]);
+    }
+    return out;
+}
+
+/// Greedy M-step refinement: swap the images of two samples while that lowers D_iso. Only
+/// samples whose images are near each other (`near`, on the target) are tried: after the
+/// assignment, far swaps practically never pay, and this makes a sweep O(n²·|near|).
+void greedySwaps(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, const std::vector<std::vector<int>>& near,
+                 std::vector<int>& map, int sweeps) {
     const Eigen::Index n = gs.rows();
+    std::vector<int> inverse(static_cast<std::size_t>(n), -1);
+    for (Eigen::Index i = 0; i < n; ++i) inverse[std::size_t(map[std::size_t(i)])] = int(i);
     // P(i, l) = gt(map i, map l), kept in step with the swaps.
     Eigen::MatrixXd P(n, n);
     for (Eigen::Index i = 0; i < n; ++i)
@@ -170,7 +193,9 @@ void greedySwaps(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, std::vect
     for (int sweep = 0; sweep < sweeps; ++sweep) {
         bool changed = false;
         for (Eigen::Index a = 0; a < n; ++a)
-            for (Eigen::Index b = a + 1; b < n; ++b) {
+            for (int t : near[std::size_t(map[std::size_t(a)])]) {
+                const Eigen::Index b = inverse[std::size_t(t)];
+                if (b < 0 || b == a) continue;
                 // Change of Σ_l over the pairs (a, l) and (b, l), l ∉ {a, b} (P and gs are
                 // symmetric, so columns stand for rows).
                 double delta = (gs.col(a) - P.col(b)).cwiseAbs().sum() + (gs.col(b) - P.col(a)).cwiseAbs().sum() -
@@ -182,6 +207,8 @@ void greedySwaps(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, std::vect
                          std::abs(gs(b, b) - P(b, b));
                 if (delta < -1e-12) {
                     std::swap(map[std::size_t(a)], map[std::size_t(b)]);
+                    inverse[std::size_t(map[std::size_t(a)])] = int(a);
+                    inverse[std::size_t(map[std::size_t(b)])] = int(b);
                     P.row(a).swap(P.row(b));
                     P.col(a).swap(P.col(b));
                     changed = true;
@@ -288,6 +315,7 @@ SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, c
     std::vector<std::size_t> first(std::size_t(n) + 1, 0);
     for (const Triangle& t : triangles) ++first[std::size_t(t.i) + 1];
     for (std::size_t i = 0; i < std::size_t(n); ++i) first[i + 1] += first[i];
+    const std::vector<std::vector<int>> near = nearestSamples(gt, 16);
     const auto objective = [&](const std::vector<int>& m) {
         const double d = isometricDistortion(gs, gt, m);
         return w > 0.0 ? d + w * (1.0 - agreement(triangles, ft, m)) : d;
@@ -300,7 +328,7 @@ SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, c
             Eigen::MatrixXd cost = distortionCosts(gs, gt, map);
             if (w > 0.0) cost += w * orientationCosts(triangles, first, ft, map);
             std::vector<int> next = solveAssignment(cost).column;
-            greedySwaps(gs, gt, next, 3);
+            greedySwaps(gs, gt, near, next, 3);
             const double Jn = objective(next);
             if (next == map || Jn >= J - 1e-12) break;
             map = std::move(next);
@@ -315,10 +343,14 @@ SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, c
     };
     // Every start runs to convergence; the lowest D_iso wins, among the orientation-keeping
     // results when there are any.
+    // The starts are independent: run in parallel, collected in order.
+    std::vector<Candidate> finals(starts.size());
+    tbb::parallel_for(std::size_t(0), starts.size(), [&](std::size_t k) { finals[k] = em(starts[k]); });
     Candidate result;
     bool have = false, haveKept = false;
-    for (const Candidate& start : starts) {
-        Candidate r = em(start);
+    for (std::size_t k = 0; k < starts.size(); ++k) {
+        const Candidate& start = starts[k];
+        Candidate& r = finals[k];
         const bool kept = r.orientation > 0.5;
         if (std::find_if(out.alternatives.begin(), out.alternatives.end(),
                          [&](const SampleMatch::Alternative& a) { return a.map == r.map; }) == out.alternatives.end())
@@ -544,8 +576,18 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
     double bestD = std::numeric_limits<double>::infinity();
     for (const auto& a : sm.alternatives)
         if (!anyKept || a.orientation > 0.5) bestD = std::min(bestD, a.d_iso);
-    for (const auto& a : sm.alternatives)
-        if ((!anyKept || a.orientation > 0.5) && a.d_iso <= 1.05 * bestD && close.size() < 4) close.push_back(&a);
+    // One candidate per family: EM results that share most assignments are the same map up to
+    // local slips, while a near-isometric flip (front/back on a body) shares almost none.
+    const auto shared = [](const std::vector<int>& x, const std::vector<int>& y) {
+        std::size_t same = 0;
+        for (std::size_t k = 0; k < x.size(); ++k) same += x[k] == y[k];
+        return double(same) / double(std::max<std::size_t>(1, x.size()));
+    };
+    for (const auto& a : sm.alternatives) {
+        if ((anyKept && a.orientation <= 0.5) || a.d_iso > 1.05 * bestD || close.size() >= 4) continue;
+        if (std::none_of(close.begin(), close.end(), [&](const auto* c) { return shared(c->map, a.map) > 0.5; }))
+            close.push_back(&a);
+    }
     // The refined D_iso still ties a map with its near-isometric flips within a few percent;
     // among those within 3% of the lowest, the one that keeps the orientation best wins.
     std::vector<Refined> refined;
