@@ -31,6 +31,7 @@ set(TM_WARNINGS -Wall -Wextra -Wno-maybe-uninitialized)
 add_library(topomatch STATIC
   src/assignment.cpp
   src/biharmonic.cpp
+  src/decimate.cpp
   src/evaluate.cpp
   src/match.cpp
   src/mesh.cpp
@@ -46,7 +47,7 @@ add_library(topomatch STATIC
   src/progress.cpp)
 target_include_directories(topomatch PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(topomatch PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen
-                      PRIVATE OpenMeshCore Spectra::Spectra)
+                      PRIVATE OpenMeshCore OpenMeshTools Spectra::Spectra)
 target_compile_options(topomatch PRIVATE ${TM_WARNINGS})
 
 add_executable(topomatch_cli src/cli/main.cpp src/cli/report.cpp)

@@ -67,7 +67,7 @@ private:
 };
 } // namespace
 
-BiharmonicDistance::BiharmonicDistance(const Mesh& mesh, int eigenpairs) {
+LaplaceEigenpairs laplaceEigenpairs(const Mesh& mesh, int eigenpairs) {
     const Eigen::Index n = Eigen::Index(mesh.vertices.size());
     if (n < 4) throw std::invalid_argument("biharmonic: the mesh has fewer than 4 vertices");
     if (eigenpairs < 1) throw std::invalid_argument("biharmonic: eigenpairs must be positive");
@@ -99,17 +99,26 @@ BiharmonicDistance::BiharmonicDistance(const Mesh& mesh, int eigenpairs) {
         throw std::runtime_error("biharmonic: the eigen-solver did not converge");
     const Eigen::VectorXd values = eigs.eigenvalues();
     const Eigen::MatrixXd vectors = eigs.eigenvectors();
-    // Ascending; drop the constant (smallest) pair; scale each vector by 1/λ.
+    // Ascending; drop the constant (smallest) pair.
     const Eigen::Index K = std::min<Eigen::Index>(values.size(), want) - 1;
-    lambda_ = values.segment(1, K);
-    embedding_.resize(n, K);
+    LaplaceEigenpairs out;
+    out.values = values.segment(1, K);
+    out.vectors.resize(n, K);
     for (Eigen::Index k = 0; k < K; ++k) {
         Eigen::VectorXd phi = vectors.col(k + 1);
         Eigen::Index at = 0;
         phi.cwiseAbs().maxCoeff(&at);
-        if (phi(at) < 0) phi = -phi; // a fixed sign, for reproducible embeddings
-        embedding_.col(k) = phi / lambda_(k);
+        if (phi(at) < 0) phi = -phi; // a fixed sign, for reproducible results
+        out.vectors.col(k) = phi;
     }
+    out.area = mass.sum();
+    return out;
+}
+
+BiharmonicDistance::BiharmonicDistance(const Mesh& mesh, int eigenpairs) {
+    const LaplaceEigenpairs e = laplaceEigenpairs(mesh, eigenpairs);
+    lambda_ = e.values;
+    embedding_ = e.vectors * e.values.cwiseInverse().asDiagonal();
 }
 
 double BiharmonicDistance::distance(int x, int y) const {

@@ -232,7 +232,7 @@ double GeodesicSolver::distance(int from, const std::vector<int>& to) const {
     return found;
 }
 
-DistanceRows GeodesicSolver::distanceRows(const std::vector<int>& sources) const {
+DistanceRows GeodesicSolver::distanceRows(const std::vector<int>& sources, double radius) const {
     const std::size_t n = internal_.size();
     DistanceRows rows(Eigen::Index(sources.size()), Eigen::Index(n));
     for (int v : sources) checked(v);
@@ -242,6 +242,7 @@ DistanceRows GeodesicSolver::distanceRows(const std::vector<int>& sources) const
             float* row = rows.row(Eigen::Index(k)).data();
             std::fill(row, row + n, std::numeric_limits<float>::infinity());
             march(s, {sources[k]}, [&](int v, double dv) {
+                if (dv > radius) return Visit::Stop;
                 row[v] = float(dv);
                 return Visit::Expand;
             });

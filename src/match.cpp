@@ -3,18 +3,20 @@
 
 #include "topomatch/assignment.h"
 #include "topomatch/biharmonic.h"
+#include "topomatch/decimate.h"
 #include "topomatch/geodesic.h"
 #include "topomatch/sampling.h"
 #include "topomatch/transfer.h"
 
 #include <Eigen/Eigenvalues>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include <algorithm>
+#include <array>
 #include <functional>
 #include <limits>
 #include <memory>
-#include <array>
 #include <chrono>
 #include <cmath>
 #include <numeric>
@@ -233,6 +235,7 @@ double orientationAgreement(const Eigen::MatrixXd& gs, const SampleFrames& fs, c
 
 SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, const SampleFrames& fs,
                          const SampleFrames& ft, const MatchOptions& options) {
+    constexpr int kCoarseSamples = 80;
     const Eigen::Index n = gs.rows();
     if (gs.cols() != n || gt.rows() != n || gt.cols() != n)
         throw std::invalid_argument("matchSamples: the two sample sets must have equal size");
@@ -243,6 +246,42 @@ SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, c
     std::iota(out.map.begin(), out.map.end(), 0);
     if (n < 2) return out;
 
+    const std::vector<Triangle> triangles = options.orientation ? localTriangles(gs, fs) : std::vector<Triangle>{};
+    const bool oriented = !triangles.empty() && !ft.position.empty();
+    std::vector<Candidate> starts;
+    if (n > kCoarseSamples * 3 / 2) {
+        // Many samples: the alignments are searched on the first kCoarseSamples of each set
+        // (a farthest-point sequence's prefix is itself an even sampling), and each distinct
+        // coarse result starts the full EM: its assignment to the full sets by d_iso against
+        // the coarse correspondences.
+        const auto prefix = [](const SampleFrames& f) {
+            SampleFrames p;
+            if (f.position.size() >= std::size_t(kCoarseSamples)) {
+                p.position.assign(f.position.begin(), f.position.begin() + kCoarseSamples);
+                p.normal.assign(f.normal.begin(), f.normal.begin() + kCoarseSamples);
+            }
+            return p;
+        };
+        const SampleMatch coarse = matchSamples(gs.topLeftCorner(kCoarseSamples, kCoarseSamples),
+                                                gt.topLeftCorner(kCoarseSamples, kCoarseSamples), prefix(fs), prefix(ft),
+                                                options);
+        out.candidates = coarse.candidates;
+        for (const auto& a : coarse.alternatives) {
+            if (starts.size() >= 8) break;
+            Eigen::MatrixXd cost(n, n);
+            for (Eigen::Index i = 0; i < n; ++i)
+                for (Eigen::Index j = 0; j < n; ++j) {
+                    double sum = 0.0;
+                    for (int k = 0; k < kCoarseSamples; ++k) sum += std::abs(gs(i, k) - gt(j, a.map[std::size_t(k)]));
+                    cost(i, j) = sum;
+                }
+            Candidate c;
+            c.map = solveAssignment(cost).column;
+            c.d_iso = isometricDistortion(gs, gt, c.map);
+            c.orientation = oriented ? agreement(triangles, ft, c.map) : 0.5;
+            starts.push_back(std::move(c));
+        }
+    } else {
     constexpr int kDims = 6;
     const Eigen::MatrixXd Xs = classicalMDS(gs, kDims), Xt = classicalMDS(gt, kDims);
     // Axis orders to try: as sorted, and with adjacent near-equal axes swapped (on either side).
@@ -261,9 +300,6 @@ SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, c
             orders.push_back(swapped);
         }
     }
-    const std::vector<Triangle> triangles = options.orientation ? localTriangles(gs, fs) : std::vector<Triangle>{};
-    const bool oriented = !triangles.empty() && !ft.position.empty();
-
     // Every sign pattern and order: a quick nearest-neighbour map scores it; the best few
     // then get a one-to-one assignment.
     struct Quick {
@@ -287,8 +323,9 @@ SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, c
             quick.push_back({isometricDistortion(gs, gt, nearest), signs, o});
         }
     std::stable_sort(quick.begin(), quick.end(), [](const Quick& a, const Quick& b) { return a.score < b.score; });
-    const std::size_t keep = std::min<std::size_t>(quick.size(), 8);
-    std::vector<Candidate> starts;
+    // 32 of them: with 8, FAUST_r 004->013 and 008->018 started only from alignments the EM
+    // could not bring back (errors 0.71 and 0.30 against 0.052 and 0.092 with 32).
+    const std::size_t keep = std::min<std::size_t>(quick.size(), 32);
     const auto embeddingCost = [&](const Eigen::MatrixXd& Y) {
         Eigen::MatrixXd cost(n, n);
         for (Eigen::Index i = 0; i < n; ++i) cost.row(i) = (Y.rowwise() - Xs.row(i)).rowwise().norm().transpose();
@@ -306,6 +343,7 @@ SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, c
         starts.push_back(std::move(c));
     }
     out.candidates = int(quick.size());
+    }
 
     // Run the EM from the best start; with orientation, from the best orientation-keeping
     // start too, and keep the orientation-keeping result unless it is clearly worse.
@@ -487,7 +525,57 @@ Match matchMeshes(const Mesh& source, const Mesh& target, const MatchOptions& op
 
 namespace {
 
+Match matchResolution(const Mesh& source, const Mesh& target, const MatchOptions& options);
+
+/// Meshes much finer than their samples need are matched on decimated copies (40 vertices
+/// per sample: the sampling radius still spans about 3 coarse edges), and the map is carried
+/// back: a source vertex takes the image of the coarse vertex it was merged into. On two
+/// 50K-vertex surfaces with 280 samples this is most of the difference between 13 s and a
+/// few seconds; meshes up to 2.5 times the coarse size are matched as they are.
 Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions& options) {
+    const int count = options.samples > 0 ? options.samples
+                                          : defaultSampleCount(std::max(source.vertices.size(), target.vertices.size()));
+    const std::size_t coarse = std::size_t(std::max(0, options.vertices_per_sample)) * std::size_t(count);
+    const auto needs = [&](const Mesh& m) { return coarse > 0 && double(m.vertices.size()) > 2.5 * double(coarse); };
+    if (!needs(source) && !needs(target)) return matchResolution(source, target, options);
+    if (options.on_stage) options.on_stage("decimate");
+    const auto t0 = std::chrono::steady_clock::now();
+    Decimation ds, dt;
+    tbb::parallel_invoke([&] { ds = needs(source) ? decimate(source, coarse) : decimate(source, source.vertices.size()); },
+                         [&] { dt = needs(target) ? decimate(target, coarse) : decimate(target, target.vertices.size()); });
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!ds.decimated && !dt.decimated) return matchResolution(source, target, options);
+    MatchOptions o = options;
+    o.samples = count;
+    Match m = matchResolution(ds.mesh, dt.mesh, o);
+    for (int& v : m.source_samples) v = ds.original[std::size_t(v)];
+    for (int& v : m.target_samples) v = dt.original[std::size_t(v)];
+    for (int& v : m.anchor_images) v = dt.original[std::size_t(v)];
+    // The dense fit again at full resolution, from the anchors the coarse fit placed, with
+    // distances only as far as the fit looks (3.5 sampling radii: beyond the 12 nearest
+    // anchors), which costs a few full marches per mesh. Vertices it does not reach keep the
+    // image of the coarse vertex they were merged into.
+    const auto t1 = std::chrono::steady_clock::now();
+    const double reach = 3.5 * std::max(m.source_radius, m.target_radius);
+    DistanceRows rs, rt;
+    tbb::parallel_invoke([&] { rs = GeodesicSolver(source).distanceRows(m.source_samples, reach); },
+                         [&] { rt = GeodesicSolver(target).distanceRows(m.anchor_images, reach); });
+    rs /= float(m.source_diameter);
+    rt /= float(m.target_diameter);
+    DenseMapOptions dense;
+    dense.anchors = options.dense_anchors;
+    std::vector<int> fine = denseMap(rs, rt, dense);
+    for (std::size_t v = 0; v < fine.size(); ++v)
+        if (fine[v] < 0) fine[v] = dt.original[std::size_t(m.dense[std::size_t(ds.representative[v])])];
+    m.dense = std::move(fine);
+    m.seconds.dense += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    m.coarse_source_vertices = ds.mesh.vertices.size();
+    m.coarse_target_vertices = dt.mesh.vertices.size();
+    m.seconds.decimate = seconds;
+    return m;
+}
+
+Match matchResolution(const Mesh& source, const Mesh& target, const MatchOptions& options) {
     const auto stage = [&](const char* name) {
         if (options.on_stage) options.on_stage(name);
     };
@@ -545,10 +633,11 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
     out.seconds.em = seconds(clock);
 
     stage("dense map");
-    // Each close EM result is made dense, its anchors moved to where the dense fit puts the
-    // source samples (which removes the offset between the two sample sets), and scored by
-    // the D_iso of those refined anchors: less noisy than the samples' own D_iso, it tells a
-    // map from its near-isometric flips (front/back on a body) that the EM cannot.
+    // The EM results within 15% of the best D_iso, one per family, are each made dense, their
+    // anchors moved to where the dense fit puts the source samples (which removes the offset
+    // between the two sample sets), and scored again with the D_iso of the moved anchors:
+    // less noisy than the samples' own, it separates a map from a near-isometric turn (front
+    // to back on a body, which keeps the orientation) more often than the EM's D_iso does.
     DenseMapOptions dense;
     dense.anchors = options.dense_anchors;
     struct Refined {
@@ -584,21 +673,25 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
         return double(same) / double(std::max<std::size_t>(1, x.size()));
     };
     for (const auto& a : sm.alternatives) {
-        if ((anyKept && a.orientation <= 0.5) || a.d_iso > 1.05 * bestD || close.size() >= 4) continue;
+        if ((anyKept && a.orientation <= 0.5) || a.d_iso > 1.15 * bestD || close.size() >= 4) continue;
         if (std::none_of(close.begin(), close.end(), [&](const auto* c) { return shared(c->map, a.map) > 0.5; }))
             close.push_back(&a);
     }
-    // The refined D_iso still ties a map with its near-isometric flips within a few percent;
-    // among those within 3% of the lowest, the one that keeps the orientation best wins.
     std::vector<Refined> refined;
     for (const auto* a : close) refined.push_back(refine(a->map));
-    double lowest = std::numeric_limits<double>::infinity();
-    for (const Refined& r : refined) lowest = std::min(lowest, r.d_iso);
+    // The winner minimises D_iso of the moved anchors + 0.01 × (fraction of sample triangles
+    // turned). Measured over 19 FAUST_r/TOSCA_r pairs at 80 and 150 samples (38 runs with
+    // one to four families each), the mean error with symmetry allowed of the chosen map was
+    // 0.1202 by the moved D_iso alone, 0.1184 with 0.01, 0.1183 with 0.03 (which however
+    // turned 007->019 of the six dev pairs), 0.1424 by the EM's D_iso; best possible 0.0994.
+    const double w = S.frames.position.empty() || !options.orientation ? 0.0 : 0.01;
     Refined best;
     int chosen = -1;
-    for (std::size_t c = 0; c < close.size(); ++c)
-        if (refined[c].d_iso <= 1.03 * lowest && (chosen < 0 || close[c]->orientation > close[std::size_t(chosen)]->orientation))
-            chosen = int(c);
+    double bestJ = std::numeric_limits<double>::infinity();
+    for (std::size_t c = 0; c < close.size(); ++c) {
+        const double J = refined[c].d_iso + w * (1.0 - close[c]->orientation);
+        if (J < bestJ) bestJ = J, chosen = int(c);
+    }
     if (chosen >= 0) {
         best = std::move(refined[std::size_t(chosen)]);
         out.sample_map = close[std::size_t(chosen)]->map;
@@ -607,6 +700,7 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
     }
     if (close.empty()) best = refine(sm.map);
     out.refined_d_iso = best.d_iso;
+    out.anchor_images = best.anchors;
     out.dense = std::move(best.dense);
     out.seconds.dense = seconds(clock);
     return out;

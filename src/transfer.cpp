@@ -47,7 +47,7 @@ std::vector<int> denseMap(const DistanceRows& source, const DistanceRows& target
     for (Eigen::Index k = 0; k < m; ++k) anchorVertex[std::size_t(k)] = argminOfRow(source, k);
     const int K = int(std::clamp<Eigen::Index>(options.anchors, 1, m));
 
-    std::vector<int> out(std::size_t(ns), 0);
+    std::vector<int> out(std::size_t(ns), -1);
     tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, m, 1), [&](const auto& range) {
         for (Eigen::Index g = range.begin(); g != range.end(); ++g) {
             const std::vector<int>& members = group[std::size_t(g)];
@@ -85,7 +85,11 @@ std::vector<int> denseMap(const DistanceRows& source, const DistanceRows& target
                 for (std::size_t c = 0; c < nc; ++c) {
                     const float* t = &td[c * std::size_t(K)];
                     float cost = 0.0f;
-                    for (int a = 0; a < K; ++a) cost += std::abs(sd[std::size_t(a)] - t[a]);
+                    for (int a = 0; a < K; ++a) {
+                        // Both unreached (distances cut at a radius): no evidence either way.
+                        const float d = sd[std::size_t(a)] - t[a];
+                        if (d == d) cost += std::abs(d);
+                    }
                     if (cost < best) best = cost, bestW = candidates[c];
                 }
                 out[std::size_t(v)] = bestW;

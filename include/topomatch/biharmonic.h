@@ -27,6 +27,15 @@ namespace topomatch {
 Eigen::SparseMatrix<double> cotanLaplacian(const Mesh& mesh);
 Eigen::VectorXd lumpedMass(const Mesh& mesh);
 
+/// The first K non-constant eigenpairs of L φ = λ M φ (ascending; φ M-orthonormal, each with
+/// its largest entry positive), and the total area.
+struct LaplaceEigenpairs {
+    Eigen::VectorXd values;
+    Eigen::MatrixXd vectors; ///< one column per eigenpair
+    double area = 0.0;
+};
+LaplaceEigenpairs laplaceEigenpairs(const Mesh& mesh, int eigenpairs);
+
 class BiharmonicDistance {
 public:
     /// Computes the first `eigenpairs` non-constant eigenpairs (fewer on tiny meshes).

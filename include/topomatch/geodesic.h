@@ -52,8 +52,9 @@ public:
     double distance(int from, const std::vector<int>& to) const;
 
     /// Row k: distances from sources[k] to every vertex, as floats; rows in parallel, each
-    /// the same as distances({sources[k]}) would give.
-    DistanceRows distanceRows(const std::vector<int>& sources) const;
+    /// the same as distances({sources[k]}, radius) would give.
+    DistanceRows distanceRows(const std::vector<int>& sources,
+                              double radius = std::numeric_limits<double>::infinity()) const;
 
     /// What the matcher needs (DESIGN §4): each sample's distances to all vertices, and the
     /// symmetric matrix between the samples (entry (k, l), k < l, from row k).

@@ -40,17 +40,19 @@ struct MatchOptions {
     bool orientation = true;         ///< prefer maps that keep the surfaces' orientation
     double orientation_weight = 0.03; ///< weight of turned neighbour triangles in the EM's cost
     int dense_anchors = 12;          ///< matched samples each dense correspondence is fitted to
+    int vertices_per_sample = 40;    ///< finer meshes (2.5×) are matched decimated to this; 0: never
     std::function<void(const std::string& stage)> on_stage; ///< called as each stage begins
 };
 
 struct MatchTimes {
-    double sampling = 0, distances = 0, em = 0, dense = 0; ///< em: MDS start and iterations
+    double decimate = 0, sampling = 0, distances = 0, em = 0, dense = 0; ///< em: MDS start and iterations
 };
 
 struct Match {
     std::vector<int> source_samples, target_samples; ///< sample vertices of each mesh
     std::vector<int> sample_map;  ///< sample_map[k]: index into target_samples of sample k's image
     std::vector<int> dense;       ///< dense[v]: the target vertex of source vertex v
+    std::vector<int> anchor_images; ///< target vertex of each source sample after the dense fit
     double source_radius = 0, target_radius = 0; ///< sampling radii (geodesic, mesh units)
     double source_diameter = 0, target_diameter = 0; ///< the distances' normalisations
     double d_iso = 0;             ///< isometric distortion of the sample map, in [0, 1]
@@ -59,6 +61,7 @@ struct Match {
     int iterations = 0;           ///< EM iterations run
     int candidates = 0;           ///< initial alignments tried
     double orientation = 0;       ///< fraction of local sample triangles the map keeps oriented
+    std::size_t coarse_source_vertices = 0, coarse_target_vertices = 0; ///< 0: not decimated
     MatchTimes seconds;
 };
 

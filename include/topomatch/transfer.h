@@ -28,7 +28,8 @@ struct DenseMapOptions {
 
 /// For every source vertex (a column of `source`), the target vertex (a column of `target`)
 /// that fits it best. Row k of both: distances from anchor k on each surface, normalised
-/// alike; infinite entries (unreached) never fit. Deterministic; ties go to the lower vertex.
+/// alike; infinite entries (unreached) never fit, and a source vertex no anchor reaches gets
+/// −1. Deterministic; ties go to the lower vertex.
 std::vector<int> denseMap(const DistanceRows& source, const DistanceRows& target,
                           const DenseMapOptions& options = {});
 

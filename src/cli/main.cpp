@@ -53,7 +53,7 @@ struct LevelsArgs {
 
 struct MatchArgs {
     std::string source, target, output, side = "auto", distance = "geodesic", cache;
-    int samples = 0, eigenpairs = 100;
+    int samples = 0, eigenpairs = 100, verticesPerSample = 40;
 };
 
 struct EvalArgs {
@@ -95,6 +95,7 @@ int runMatch(const MatchArgs& a, const Common& c) {
     mo.samples = a.samples;
     mo.distance = a.distance == "biharmonic" ? DistanceKind::Biharmonic : DistanceKind::Geodesic;
     mo.eigenpairs = a.eigenpairs;
+    mo.vertices_per_sample = a.verticesPerSample;
     bool first = true;
     mo.on_stage = [&](const std::string& stage) {
         if (!first) p.end();
@@ -135,7 +136,11 @@ int runMatch(const MatchArgs& a, const Common& c) {
         j["orientation_kept"] = m.orientation;
         j["map"] = a.output;
         j["sparse_map"] = sparsePath(a.output);
-        j["seconds"] = {{"sampling", m.seconds.sampling},
+        j["decimated_to"] = m.coarse_source_vertices > 0
+                                ? Json{{"source", m.coarse_source_vertices}, {"target", m.coarse_target_vertices}}
+                                : Json(nullptr);
+        j["seconds"] = {{"decimate", m.seconds.decimate},
+                        {"sampling", m.seconds.sampling},
                         {"distances", m.seconds.distances},
                         {"em", m.seconds.em},
                         {"dense", m.seconds.dense}};
@@ -398,6 +403,9 @@ int main(int argc, char** argv) {
     match->add_option("--samples", ma.samples, "samples per surface (default: 80 up to 12.5K vertices, 280 from 20K)")
         ->check(CLI::Range(3, 5000));
     match->add_option("--eigenpairs", ma.eigenpairs, "biharmonic: eigenpairs used (default 100)")->check(CLI::Range(1, 1000));
+    match->add_option("--vertices-per-sample", ma.verticesPerSample,
+                      "meshes over 2.5x this many vertices per sample are matched decimated to it (default 40; 0: never)")
+        ->check(CLI::Range(0, 100000));
     addCommon(match, common);
 
     EvalArgs ea;

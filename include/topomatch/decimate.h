@@ -1,0 +1,30 @@
+// topomatch/decimate.h — a coarser copy of a mesh whose vertices are input vertices.
+//
+// decimate() collapses edges by quadric error (OpenMesh's decimater, with normal flips
+// forbidden) until `targetVertices` remain. Collapses only remove vertices, so every coarse
+// vertex is an input vertex (`original`), and every input vertex has the coarse vertex it
+// was merged into (`representative`): a connected patch of the surface around it. The
+// matcher uses it to run its distance computations at the resolution its samples need.
+// Meshes that OpenMesh cannot hold as a manifold (non-manifold edges) come back unchanged.
+//
+//   topomatch::Decimation d = topomatch::decimate(mesh, 10000);
+//   int c = d.representative[v];          // coarse vertex standing for input vertex v
+//   int w = d.original[c];                // that vertex's index in the input
+#pragma once
+
+#include "topomatch/mesh.h"
+
+#include <vector>
+
+namespace topomatch {
+
+struct Decimation {
+    Mesh mesh;                       ///< the coarse mesh
+    std::vector<int> original;       ///< coarse vertex → input vertex
+    std::vector<int> representative; ///< input vertex → coarse vertex
+    bool decimated = false;          ///< false: the input came back as it was
+};
+
+Decimation decimate(const Mesh& mesh, std::size_t targetVertices);
+
+} // namespace topomatch

@@ -1,0 +1,51 @@
+// Decimation keeps a subset of the vertices, the topology, and a representative for each vertex.
+#include "topomatch/decimate.h"
+#include "topomatch/shapes.h"
+
+#include <doctest/doctest.h>
+
+#include <set>
+
+using namespace topomatch;
+
+TEST_CASE("decimating a torus keeps genus 1 and maps every vertex to a nearby survivor") {
+    const Mesh m = makeTorus(1.0, 0.4, 96, 48); // 4608 vertices
+    const Decimation d = decimate(m, 1000);
+    REQUIRE(d.decimated);
+    CHECK(d.mesh.vertices.size() == 1000);
+    const Topology t = analyzeTopology(d.mesh);
+    CHECK(t.closed_manifold);
+    CHECK(t.genus == 1);
+    // Coarse vertices are input vertices, at the same place.
+    std::set<int> distinct(d.original.begin(), d.original.end());
+    CHECK(distinct.size() == d.original.size());
+    for (std::size_t c = 0; c < d.original.size(); ++c)
+        CHECK((d.mesh.vertices[c] - m.vertices[std::size_t(d.original[c])]).norm() == 0.0);
+    // Every input vertex has a representative, itself when it survived, and near it otherwise
+    // (a coarse edge is about sqrt(4.6) ≈ 2.1 input edges of 0.065; allow a few).
+    REQUIRE(d.representative.size() == m.vertices.size());
+    double worst = 0.0;
+    for (std::size_t v = 0; v < m.vertices.size(); ++v) {
+        const int c = d.representative[v];
+        REQUIRE(c >= 0);
+        REQUIRE(std::size_t(c) < d.mesh.vertices.size());
+        worst = std::max(worst, (d.mesh.vertices[std::size_t(c)] - m.vertices[v]).norm());
+    }
+    for (std::size_t c = 0; c < d.original.size(); ++c) CHECK(d.representative[std::size_t(d.original[c])] == int(c));
+    CHECK(worst < 0.5);
+    // Deterministic.
+    CHECK(decimate(m, 1000).original == d.original);
+}
+
+TEST_CASE("meshes it should not touch come back unchanged") {
+    const Mesh m = makeSphere(1.0, 2);
+    CHECK_FALSE(decimate(m, m.vertices.size()).decimated);
+    // A non-manifold edge (three faces on one edge).
+    Mesh bad = m;
+    bad.vertices.push_back({2, 2, 2});
+    const auto t = bad.faces[0];
+    bad.faces.push_back({t[0], t[1], int(bad.vertices.size()) - 1});
+    const Decimation d = decimate(bad, 50);
+    CHECK_FALSE(d.decimated);
+    CHECK(d.mesh.vertices.size() == bad.vertices.size());
+}
