@@ -562,11 +562,28 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
                          [&] { rt = GeodesicSolver(target).distanceRows(m.anchor_images, reach); });
     rs /= float(m.source_diameter);
     rt /= float(m.target_diameter);
+    // Candidates for v: the target vertices merged into the coarse image of v's coarse vertex
+    // or into that image's coarse neighbours.
+    std::vector<std::vector<int>> members(dt.mesh.vertices.size()), candidates(dt.mesh.vertices.size());
+    for (std::size_t w = 0; w < dt.representative.size(); ++w) members[std::size_t(dt.representative[w])].push_back(int(w));
+    std::vector<std::vector<int>> ring(dt.mesh.vertices.size());
+    for (const auto& t : dt.mesh.faces)
+        for (int k = 0; k < 3; ++k) ring[std::size_t(t[k])].push_back(t[(k + 1) % 3]), ring[std::size_t(t[k])].push_back(t[(k + 2) % 3]);
+    for (std::size_t c = 0; c < ring.size(); ++c) {
+        std::vector<int> around = ring[c];
+        around.push_back(int(c));
+        std::sort(around.begin(), around.end());
+        around.erase(std::unique(around.begin(), around.end()), around.end());
+        for (int a : around) candidates[c].insert(candidates[c].end(), members[std::size_t(a)].begin(), members[std::size_t(a)].end());
+        std::sort(candidates[c].begin(), candidates[c].end());
+    }
+    std::vector<int> group(source.vertices.size());
+    for (std::size_t v = 0; v < group.size(); ++v) group[v] = m.dense[std::size_t(ds.representative[v])];
     DenseMapOptions dense;
     dense.anchors = options.dense_anchors;
-    std::vector<int> fine = denseMap(rs, rt, dense);
+    std::vector<int> fine = denseMapAmong(rs, rt, group, candidates, dense);
     for (std::size_t v = 0; v < fine.size(); ++v)
-        if (fine[v] < 0) fine[v] = dt.original[std::size_t(m.dense[std::size_t(ds.representative[v])])];
+        if (fine[v] < 0) fine[v] = dt.original[std::size_t(group[v])];
     m.dense = std::move(fine);
     m.seconds.dense += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
     m.coarse_source_vertices = ds.mesh.vertices.size();

@@ -99,6 +99,41 @@ std::vector<int> denseMap(const DistanceRows& source, const DistanceRows& target
     return out;
 }
 
+std::vector<int> denseMapAmong(const DistanceRows& source, const DistanceRows& target, const std::vector<int>& group,
+                               const std::vector<std::vector<int>>& candidates, const DenseMapOptions& options) {
+    const Eigen::Index m = source.rows(), ns = source.cols();
+    if (target.rows() != m) throw std::invalid_argument("denseMapAmong: the two sides need the same anchors");
+    if (Eigen::Index(group.size()) != ns) throw std::invalid_argument("denseMapAmong: one group per source vertex");
+    const int K = int(std::clamp<Eigen::Index>(options.anchors, 1, m));
+    std::vector<int> out(std::size_t(ns), -1);
+    tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, ns, 256), [&](const auto& range) {
+        std::vector<int> order(static_cast<std::size_t>(m));
+        for (Eigen::Index v = range.begin(); v != range.end(); ++v) {
+            const int g = group[std::size_t(v)];
+            if (g < 0 || std::size_t(g) >= candidates.size() || candidates[std::size_t(g)].empty()) continue;
+            // v's K nearest anchors.
+            std::iota(order.begin(), order.end(), 0);
+            std::partial_sort(order.begin(), order.begin() + K, order.end(), [&](int a, int b) {
+                const float da = source(a, v), db = source(b, v);
+                return da < db || (da == db && a < b);
+            });
+            float best = std::numeric_limits<float>::infinity();
+            int bestW = -1;
+            for (int w : candidates[std::size_t(g)]) {
+                float cost = 0.0f;
+                for (int k = 0; k < K; ++k) {
+                    const int a = order[std::size_t(k)];
+                    const float d = source(a, v) - target(a, w);
+                    if (d == d) cost += std::abs(d); // both unreached: no evidence
+                }
+                if (cost < best || (cost == best && w < bestW)) best = cost, bestW = w;
+            }
+            out[std::size_t(v)] = bestW;
+        }
+    });
+    return out;
+}
+
 std::vector<int> closestVertices(const Mesh& from, const std::vector<int>& vertices, const Mesh& to) {
     if (to.vertices.empty()) throw std::invalid_argument("closestVertices: the target mesh has no vertices");
     std::vector<int> out;

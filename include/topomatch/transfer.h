@@ -33,6 +33,12 @@ struct DenseMapOptions {
 std::vector<int> denseMap(const DistanceRows& source, const DistanceRows& target,
                           const DenseMapOptions& options = {});
 
+/// The same fit with the candidates given: source vertex v chooses among the target vertices
+/// candidates[group[v]] (group −1: v keeps −1), each fitted to v's own nearest anchors. This
+/// refines a coarser map, whose neighbourhood of each image gives the candidates.
+std::vector<int> denseMapAmong(const DistanceRows& source, const DistanceRows& target, const std::vector<int>& group,
+                               const std::vector<std::vector<int>>& candidates, const DenseMapOptions& options = {});
+
 /// The vertex of `to` nearest (Euclidean) to each of `vertices` of `from`.
 std::vector<int> closestVertices(const Mesh& from, const std::vector<int>& vertices, const Mesh& to);
 
