@@ -47,7 +47,7 @@ add_library(topomatch STATIC
   src/progress.cpp)
 target_include_directories(topomatch PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(topomatch PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen
-                      PRIVATE OpenMeshCore OpenMeshTools Spectra::Spectra)
+                      PRIVATE OpenMeshCore Spectra::Spectra)
 target_compile_options(topomatch PRIVATE ${TM_WARNINGS})
 
 add_executable(topomatch_cli src/cli/main.cpp src/cli/report.cpp)

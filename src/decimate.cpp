@@ -1,27 +1,38 @@
-// Quadric-error decimation (OpenMesh) that remembers where each removed vertex went.
+// Quadric-error edge collapses onto existing vertices, with the link condition and no flips.
 #include "topomatch/decimate.h"
 
-#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
-#include <OpenMesh/Tools/Decimater/DecimaterT.hh>
-#include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
-#include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
-
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
 #include <numeric>
+#include <queue>
+#include <vector>
 
 namespace topomatch {
 
 namespace {
-using TriMesh = OpenMesh::TriMesh_ArrayKernelT<>;
 
-/// A binary module that accepts every collapse and records v0 → v1 for each one done.
-template <class MeshT>
-class ModRecord : public OpenMesh::Decimater::ModBaseT<MeshT> {
-public:
-    DECIMATING_MODULE(ModRecord, MeshT, Record);
-    explicit ModRecord(MeshT& mesh) : Base(mesh, true) {}
-    float collapse_priority(const CollapseInfo&) override { return Base::LEGAL_COLLAPSE; }
-    void postprocess_collapse(const CollapseInfo& ci) override { parent->at(std::size_t(ci.v0.idx())) = ci.v1.idx(); }
-    std::vector<int>* parent = nullptr;
+/// Symmetric 4×4 quadric, upper triangle.
+struct Quadric {
+    double a[10] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    void addPlane(const Eigen::Vector3d& n, double d, double w) {
+        const double p[4] = {n.x(), n.y(), n.z(), d};
+        int k = 0;
+        for (int i = 0; i < 4; ++i)
+            for (int j = i; j < 4; ++j) a[k++] += w * p[i] * p[j];
+    }
+    void add(const Quadric& q) {
+        for (int k = 0; k < 10; ++k) a[k] += q.a[k];
+    }
+    double at(const Eigen::Vector3d& v) const {
+        const double p[4] = {v.x(), v.y(), v.z(), 1.0};
+        double s = 0.0;
+        int k = 0;
+        for (int i = 0; i < 4; ++i)
+            for (int j = i; j < 4; ++j, ++k) s += (i == j ? 1.0 : 2.0) * a[k] * p[i] * p[j];
+        return s;
+    }
 };
 
 Decimation unchanged(const Mesh& mesh) {
@@ -32,66 +43,169 @@ Decimation unchanged(const Mesh& mesh) {
     d.representative = d.original;
     return d;
 }
+
+struct Candidate {
+    double cost;
+    int from, to;
+    std::uint32_t stampFrom, stampTo;
+    bool operator>(const Candidate& o) const {
+        if (cost != o.cost) return cost > o.cost;
+        if (from != o.from) return from > o.from;
+        return to > o.to;
+    }
+};
+
 } // namespace
 
 Decimation decimate(const Mesh& mesh, std::size_t targetVertices) {
-    if (targetVertices >= mesh.vertices.size() || targetVertices < 4) return unchanged(mesh);
-    // OpenMesh holds only manifold meshes (and says so on stderr otherwise): check first.
+    constexpr double kTurn = 0.5;
+    constexpr double kSliver = 0.1;
+    const std::size_t n = mesh.vertices.size();
+    if (targetVertices >= n || targetVertices < 4) return unchanged(mesh);
     const Topology topology = analyzeTopology(mesh);
-    if (topology.nonmanifold_edges > 0 || topology.nonmanifold_vertices > 0 || topology.vertices != mesh.vertices.size())
+    if (topology.nonmanifold_edges > 0 || topology.nonmanifold_vertices > 0 || topology.vertices != n)
         return unchanged(mesh);
-    TriMesh tm;
-    std::vector<TriMesh::VertexHandle> handles;
-    handles.reserve(mesh.vertices.size());
-    for (const auto& p : mesh.vertices) handles.push_back(tm.add_vertex(TriMesh::Point(float(p.x()), float(p.y()), float(p.z()))));
-    for (const auto& t : mesh.faces) {
-        if (!tm.add_face(handles[std::size_t(t[0])], handles[std::size_t(t[1])], handles[std::size_t(t[2])]).is_valid())
-            return unchanged(mesh); // not representable as a manifold: leave it alone
+
+    std::vector<std::array<int, 3>> faces = mesh.faces;
+    std::vector<char> faceAlive(faces.size(), 1), alive(n, 1), boundary(n, 0);
+    std::vector<std::vector<int>> around(n); // faces at each vertex (dead ones dropped lazily)
+    for (std::size_t f = 0; f < faces.size(); ++f)
+        for (int v : faces[f]) around[std::size_t(v)].push_back(int(f));
+    {
+        // Boundary vertices: on an edge with one face.
+        std::vector<std::pair<int, int>> edges;
+        for (const auto& t : faces)
+            for (int k = 0; k < 3; ++k) edges.emplace_back(std::min(t[k], t[(k + 1) % 3]), std::max(t[k], t[(k + 1) % 3]));
+        std::sort(edges.begin(), edges.end());
+        for (std::size_t i = 0; i < edges.size();) {
+            std::size_t j = i;
+            while (j < edges.size() && edges[j] == edges[i]) ++j;
+            if (j - i == 1) boundary[std::size_t(edges[i].first)] = boundary[std::size_t(edges[i].second)] = 1;
+            i = j;
+        }
     }
-    for (const auto& v : tm.vertices())
-        if (tm.is_isolated(v)) return unchanged(mesh);
-    tm.request_face_normals();
-    tm.update_face_normals();
+    const auto& P = mesh.vertices;
+    std::vector<Quadric> Q(n);
+    for (const auto& t : faces) {
+        const Eigen::Vector3d c = (P[t[1]] - P[t[0]]).cross(P[t[2]] - P[t[0]]);
+        const double len = c.norm();
+        if (len <= 0.0) continue;
+        const Eigen::Vector3d nrm = c / len;
+        for (int v : t) Q[std::size_t(v)].addPlane(nrm, -nrm.dot(P[t[0]]), 0.5 * len);
+    }
+    std::vector<std::uint32_t> stamp(n, 0);
+    std::vector<int> parent(n, -1);
+    std::priority_queue<Candidate, std::vector<Candidate>, std::greater<>> heap;
 
-    OpenMesh::Decimater::DecimaterT<TriMesh> decimater(tm);
-    OpenMesh::Decimater::ModQuadricT<TriMesh>::Handle quadric;
-    OpenMesh::Decimater::ModNormalFlippingT<TriMesh>::Handle flipping;
-    typename ModRecord<TriMesh>::Handle record;
-    decimater.add(quadric);
-    decimater.add(flipping);
-    decimater.add(record);
-    std::vector<int> parent(mesh.vertices.size(), -1);
-    decimater.module(record).parent = &parent;
-    decimater.module(quadric).unset_max_err();
-    if (!decimater.initialize()) return unchanged(mesh);
-    decimater.decimate_to(targetVertices);
+    std::vector<int> ring, ringB;
+    const auto neighbours = [&](int v, std::vector<int>& out) {
+        out.clear();
+        auto& fs = around[std::size_t(v)];
+        fs.erase(std::remove_if(fs.begin(), fs.end(), [&](int f) { return !faceAlive[std::size_t(f)]; }), fs.end());
+        for (int f : fs)
+            for (int w : faces[std::size_t(f)])
+                if (w != v) out.push_back(w);
+        std::sort(out.begin(), out.end());
+        out.erase(std::unique(out.begin(), out.end()), out.end());
+    };
+    const auto push = [&](int from, int to) {
+        if (boundary[std::size_t(from)]) return;
+        Quadric q = Q[std::size_t(from)];
+        q.add(Q[std::size_t(to)]);
+        heap.push({q.at(P[std::size_t(to)]), from, to, stamp[std::size_t(from)], stamp[std::size_t(to)]});
+    };
+    for (int v = 0; v < int(n); ++v) {
+        neighbours(v, ring);
+        for (int w : ring) push(v, w);
+    }
 
-    // Survivors in input order; every other vertex follows its collapses to one.
+    std::size_t remaining = n;
+    std::vector<int> common;
+    while (remaining > targetVertices && !heap.empty()) {
+        const Candidate c = heap.top();
+        heap.pop();
+        const int a = c.from, b = c.to;
+        if (!alive[std::size_t(a)] || !alive[std::size_t(b)] || stamp[std::size_t(a)] != c.stampFrom ||
+            stamp[std::size_t(b)] != c.stampTo)
+            continue;
+        neighbours(a, ring);
+        if (!std::binary_search(ring.begin(), ring.end(), b)) continue;
+        neighbours(b, ringB);
+        if (ring.size() <= 3 || ringB.size() <= 3) continue;
+        // Link condition: the common neighbours are exactly the vertices opposite the edge.
+        common.clear();
+        std::set_intersection(ring.begin(), ring.end(), ringB.begin(), ringB.end(), std::back_inserter(common));
+        int opposite = 0;
+        for (int f : around[std::size_t(a)]) {
+            const auto& t = faces[std::size_t(f)];
+            if (t[0] == b || t[1] == b || t[2] == b) ++opposite;
+        }
+        if (opposite != 2 || common.size() != 2) continue;
+        // No face may turn over or collapse when a moves onto b.
+        bool ok = true;
+        for (int f : around[std::size_t(a)]) {
+            const auto& t = faces[std::size_t(f)];
+            if (t[0] == b || t[1] == b || t[2] == b) continue;
+            Eigen::Vector3d p[3], q[3];
+            for (int k = 0; k < 3; ++k) p[k] = q[k] = P[std::size_t(t[k])];
+            for (int k = 0; k < 3; ++k)
+                if (t[k] == a) q[k] = P[std::size_t(b)];
+            const Eigen::Vector3d before = (p[1] - p[0]).cross(p[2] - p[0]), after = (q[1] - q[0]).cross(q[2] - q[0]);
+            const double la = after.norm(), lb = before.norm();
+            // Not turned by more than ~60°, and no sliver: fast marching loses accuracy on
+            // needle triangles (2·area / longest side² ≥ 0.1, about a 6° smallest angle).
+            const double longest =
+                std::max({(q[1] - q[0]).squaredNorm(), (q[2] - q[1]).squaredNorm(), (q[0] - q[2]).squaredNorm()});
+            if (la <= 1e-12 * lb || before.dot(after) <= kTurn * la * lb || la < kSliver * longest) {
+                ok = false;
+                break;
+            }
+        }
+        if (!ok) continue;
+        // Collapse.
+        for (int f : around[std::size_t(a)]) {
+            auto& t = faces[std::size_t(f)];
+            if (t[0] == b || t[1] == b || t[2] == b) {
+                faceAlive[std::size_t(f)] = 0;
+                continue;
+            }
+            for (int& v : t)
+                if (v == a) v = b;
+            around[std::size_t(b)].push_back(f);
+        }
+        around[std::size_t(a)].clear();
+        alive[std::size_t(a)] = 0;
+        parent[std::size_t(a)] = b;
+        Q[std::size_t(b)].add(Q[std::size_t(a)]);
+        --remaining;
+        // Only b's quadric changed (no vertex moves), so only the edges at b get new costs;
+        // the others stay valid in the queue and are checked again when they come up.
+        neighbours(b, ringB);
+        ++stamp[std::size_t(b)];
+        for (int w : ringB) {
+            push(w, b);
+            push(b, w);
+        }
+    }
+
     Decimation d;
     d.decimated = true;
-    std::vector<int> coarse(mesh.vertices.size(), -1);
-    for (std::size_t v = 0; v < mesh.vertices.size(); ++v)
-        if (!tm.status(handles[v]).deleted()) {
+    std::vector<int> coarse(n, -1);
+    for (std::size_t v = 0; v < n; ++v)
+        if (alive[v]) {
             coarse[v] = int(d.original.size());
             d.original.push_back(int(v));
-            d.mesh.vertices.push_back(mesh.vertices[v]);
+            d.mesh.vertices.push_back(P[v]);
         }
-    d.representative.resize(mesh.vertices.size());
-    for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
+    d.representative.resize(n);
+    for (std::size_t v = 0; v < n; ++v) {
         int u = int(v);
-        while (coarse[std::size_t(u)] < 0) {
-            u = parent[std::size_t(u)];
-            if (u < 0) return unchanged(mesh); // a vertex gone without a recorded collapse
-        }
+        while (coarse[std::size_t(u)] < 0) u = parent[std::size_t(u)];
         d.representative[v] = coarse[std::size_t(u)];
     }
-    for (const auto& f : tm.faces()) {
-        if (tm.status(f).deleted()) continue;
-        std::array<int, 3> t{};
-        int k = 0;
-        for (const auto& v : tm.fv_range(f)) t[std::size_t(k++)] = coarse[std::size_t(v.idx())];
-        d.mesh.faces.push_back(t);
-    }
+    for (std::size_t f = 0; f < faces.size(); ++f)
+        if (faceAlive[f])
+            d.mesh.faces.push_back({coarse[std::size_t(faces[f][0])], coarse[std::size_t(faces[f][1])], coarse[std::size_t(faces[f][2])]});
     return d;
 }
 

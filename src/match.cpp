@@ -267,7 +267,7 @@ SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, c
                                                 options);
         out.candidates = coarse.candidates;
         for (const auto& a : coarse.alternatives) {
-            if (starts.size() >= 8) break;
+            if (starts.size() >= 8) break; // 4: 0.0486 -> 0.1254 over six pairs at 150 samples
             Eigen::MatrixXd cost(n, n);
             for (Eigen::Index i = 0; i < n; ++i)
                 for (Eigen::Index j = 0; j < n; ++j) {

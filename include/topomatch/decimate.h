@@ -1,11 +1,13 @@
 // topomatch/decimate.h — a coarser copy of a mesh whose vertices are input vertices.
 //
-// decimate() collapses edges by quadric error (OpenMesh's decimater, with normal flips
-// forbidden) until `targetVertices` remain. Collapses only remove vertices, so every coarse
-// vertex is an input vertex (`original`), and every input vertex has the coarse vertex it
-// was merged into (`representative`): a connected patch of the surface around it. The
+// decimate() collapses edges in order of quadric error (Garland & Heckbert) until
+// `targetVertices` remain. Each collapse moves a vertex onto a neighbour and keeps the
+// neighbour where it is, so every coarse vertex is an input vertex (`original`), and every
+// input vertex has the coarse vertex it was merged into (`representative`): a connected patch
+// of the surface around it. Collapses that would change the topology (the link condition),
+// turn a face by more than 60°, leave a sliver or touch a boundary vertex are refused. The
 // matcher uses it to run its distance computations at the resolution its samples need.
-// Meshes that OpenMesh cannot hold as a manifold (non-manifold edges) come back unchanged.
+// Non-manifold meshes come back unchanged.
 //
 //   topomatch::Decimation d = topomatch::decimate(mesh, 10000);
 //   int c = d.representative[v];          // coarse vertex standing for input vertex v
