@@ -525,7 +525,7 @@ Match matchMeshes(const Mesh& source, const Mesh& target, const MatchOptions& op
 
 namespace {
 
-Match matchResolution(const Mesh& source, const Mesh& target, const MatchOptions& options);
+Match matchResolution(const Mesh& source, const Mesh& target, const MatchOptions& options, bool seedOnly = false);
 
 /// Meshes much finer than their samples need are matched on decimated copies (40 vertices
 /// per sample: the sampling radius still spans about 3 coarse edges), and the map is carried
@@ -547,7 +547,7 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
     if (!ds.decimated && !dt.decimated) return matchResolution(source, target, options);
     MatchOptions o = options;
     o.samples = count;
-    Match m = matchResolution(ds.mesh, dt.mesh, o);
+    Match m = matchResolution(ds.mesh, dt.mesh, o, true);
     for (int& v : m.source_samples) v = ds.original[std::size_t(v)];
     for (int& v : m.target_samples) v = dt.original[std::size_t(v)];
     for (int& v : m.anchor_images) v = dt.original[std::size_t(v)];
@@ -570,8 +570,10 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
     for (const auto& t : dt.mesh.faces)
         for (int k = 0; k < 3; ++k) ring[std::size_t(t[k])].push_back(t[(k + 1) % 3]), ring[std::size_t(t[k])].push_back(t[(k + 2) % 3]);
     for (std::size_t c = 0; c < ring.size(); ++c) {
+        // Two coarse rings: a seed from anchors that were not moved can be off by more than one.
         std::vector<int> around = ring[c];
         around.push_back(int(c));
+        for (int a : ring[c]) around.insert(around.end(), ring[std::size_t(a)].begin(), ring[std::size_t(a)].end());
         std::sort(around.begin(), around.end());
         around.erase(std::unique(around.begin(), around.end()), around.end());
         for (int a : around) candidates[c].insert(candidates[c].end(), members[std::size_t(a)].begin(), members[std::size_t(a)].end());
@@ -592,7 +594,7 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
     return m;
 }
 
-Match matchResolution(const Mesh& source, const Mesh& target, const MatchOptions& options) {
+Match matchResolution(const Mesh& source, const Mesh& target, const MatchOptions& options, bool seedOnly) {
     const auto stage = [&](const char* name) {
         if (options.on_stage) options.on_stage(name);
     };
@@ -661,12 +663,18 @@ Match matchResolution(const Mesh& source, const Mesh& target, const MatchOptions
         std::vector<int> dense, anchors;
         double d_iso = 0.0;
     };
-    const auto refine = [&](const std::vector<int>& map) {
+    // With `full` false (one family, and the map only seeds a full-resolution fit) the moved
+    // anchors are all that is needed, not their distances.
+    const auto refine = [&](const std::vector<int>& map, bool full) {
         DistanceRows images(T.geodesic.rows.rows(), T.geodesic.rows.cols());
         for (int k = 0; k < count; ++k) images.row(k) = T.geodesic.rows.row(map[std::size_t(k)]);
         const std::vector<int> first = denseMap(S.geodesic.rows, images, dense);
         Refined r;
         for (int v : S.samples.vertices) r.anchors.push_back(first[std::size_t(v)]);
+        if (!full) {
+            r.dense = first;
+            return r;
+        }
         SampleDistances moved = gt.sampleDistances(r.anchors);
         moved.between /= T.diameter;
         moved.rows /= float(T.diameter);
@@ -694,8 +702,9 @@ Match matchResolution(const Mesh& source, const Mesh& target, const MatchOptions
         if (std::none_of(close.begin(), close.end(), [&](const auto* c) { return shared(c->map, a.map) > 0.5; }))
             close.push_back(&a);
     }
+    out.families = int(close.size());
     std::vector<Refined> refined;
-    for (const auto* a : close) refined.push_back(refine(a->map));
+    for (const auto* a : close) refined.push_back(refine(a->map, close.size() > 1 || !seedOnly));
     // The winner minimises D_iso of the moved anchors + 0.01 × (fraction of sample triangles
     // turned). Measured over 19 FAUST_r/TOSCA_r pairs at 80 and 150 samples (38 runs with
     // one to four families each), the mean error with symmetry allowed of the chosen map was
@@ -715,7 +724,7 @@ Match matchResolution(const Mesh& source, const Mesh& target, const MatchOptions
         out.d_iso = close[std::size_t(chosen)]->d_iso;
         out.orientation = close[std::size_t(chosen)]->orientation;
     }
-    if (close.empty()) best = refine(sm.map);
+    if (close.empty()) best = refine(sm.map, !seedOnly);
     out.refined_d_iso = best.d_iso;
     out.anchor_images = best.anchors;
     out.dense = std::move(best.dense);

@@ -60,6 +60,7 @@ struct Match {
     double refined_d_iso = 0;     ///< D_iso of the anchors after the dense fit moved them
     int iterations = 0;           ///< EM iterations run
     int candidates = 0;           ///< initial alignments tried
+    int families = 0;             ///< distinct EM results ranked after the dense fit
     double orientation = 0;       ///< fraction of local sample triangles the map keeps oriented
     std::size_t coarse_source_vertices = 0, coarse_target_vertices = 0; ///< 0: not decimated
     MatchTimes seconds;

@@ -133,6 +133,7 @@ int runMatch(const MatchArgs& a, const Common& c) {
         j["initial_D_iso"] = m.initial_d_iso;
         j["em_iterations"] = m.iterations;
         j["alignments_tried"] = m.candidates;
+        j["families_ranked"] = m.families;
         j["orientation_kept"] = m.orientation;
         j["map"] = a.output;
         j["sparse_map"] = sparsePath(a.output);
