@@ -174,3 +174,21 @@ TEST_CASE("match and eval refuse what they cannot do, with exit code 2 and no ou
     CHECK(r.code == 2);
     CHECK(r.err.find("bad.txt:3") != std::string::npos);
 }
+
+TEST_CASE("match gives the same maps with one thread and with all") {
+    TempDir dir;
+    const std::string a = kData + "/figure_free.off", b = kData + "/figure_glued.off";
+    // 60 samples: matched as they are; 20: decimated (5.9K vertices > 2.5 × 40 × 20).
+    for (const std::string samples : {"60", "20"}) {
+        for (const std::string threads : {"1", "2"}) {
+            const auto r = runCli("match " + a + " " + b + " -o " + (dir / ("m" + threads + ".txt")) +
+                                      " --side none --samples " + samples + " --threads " + threads + " --json " +
+                                      (dir / ("j" + threads + ".json")),
+                                  dir);
+            REQUIRE(r.code == 0);
+        }
+        CHECK(readJson(dir / "j1.json")["decimated_to"].is_null() == (samples == "60"));
+        CHECK(testutil::readFile(dir / "m1.txt") == testutil::readFile(dir / "m2.txt"));
+        CHECK(testutil::readFile(dir / "m1.sparse.txt") == testutil::readFile(dir / "m2.sparse.txt"));
+    }
+}
