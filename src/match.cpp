@@ -69,6 +69,22 @@ double isometricDistortion(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt,
 
 namespace {
 
+/// The `count` samples nearest to sample i under g, i itself left out (ties: lower index).
+std::vector<int> nearestOf(const Eigen::MatrixXd& g, int i, int count) {
+    const int n = int(g.rows());
+    std::vector<int> order(static_cast<std::size_t>(n));
+    std::iota(order.begin(), order.end(), 0);
+    const int m = std::min(count + 1, n);
+    std::partial_sort(order.begin(), order.begin() + m, order.end(), [&](int a, int b) {
+        return g(i, a) < g(i, b) || (g(i, a) == g(i, b) && a < b);
+    });
+    std::vector<int> out;
+    for (int k = 0; k < m; ++k)
+        if (order[std::size_t(k)] != i) out.push_back(order[std::size_t(k)]);
+    out.resize(std::min<std::size_t>(out.size(), std::size_t(count)));
+    return out;
+}
+
 /// Local triangles of the source samples: each sample with pairs of its 3rd to 12th nearest
 /// samples that span a proper angle at it (sin ≥ 0.6). The nearest ones are left out: the
 /// two sample sets are offset by up to half a spacing, which turns small triangles at
@@ -92,16 +108,12 @@ std::vector<Triangle> localTriangles(const Eigen::MatrixXd& gs, const SampleFram
     const int n = int(gs.rows());
     if (int(fs.position.size()) != n || int(fs.normal.size()) != n || n < 3) return out;
     for (int i = 0; i < n; ++i) {
-        std::vector<int> near(static_cast<std::size_t>(n));
-        std::iota(near.begin(), near.end(), 0);
-        const int m = std::min(13, n);
-        std::partial_sort(near.begin(), near.begin() + m, near.end(), [&](int a, int b) {
-            return gs(i, a) < gs(i, b) || (gs(i, a) == gs(i, b) && a < b);
-        });
-        for (int a = std::min(3, m - 2); a < m; ++a)
+        // The 3rd to 12th nearest (fewer on tiny sets).
+        const std::vector<int> near = nearestOf(gs, i, 12);
+        const int m = int(near.size());
+        for (int a = std::max(0, std::min(2, m - 2)); a < m; ++a)
             for (int b = a + 1; b < m; ++b) {
                 const int j = near[std::size_t(a)], k = near[std::size_t(b)];
-                if (j == i || k == i) continue;
                 double sine = 0.0;
                 const double area = orientedArea(fs, i, j, k, &sine);
                 if (sine >= 0.6) out.push_back({i, j, k, area > 0.0});
@@ -163,23 +175,6 @@ Eigen::MatrixXd distortionCosts(const Eigen::MatrixXd& gs, const Eigen::MatrixXd
     return cost / double(std::max<Eigen::Index>(1, n - 1));
 }
 
-/// For each target sample, its `count` nearest other target samples (by gt, then index).
-std::vector<std::vector<int>> nearestSamples(const Eigen::MatrixXd& gt, int count) {
-    const int n = int(gt.rows());
-    std::vector<std::vector<int>> out(static_cast<std::size_t>(n));
-    for (int t = 0; t < n; ++t) {
-        std::vector<int> order(static_cast<std::size_t>(n));
-        std::iota(order.begin(), order.end(), 0);
-        const int m = std::min(count + 1, n);
-        std::partial_sort(order.begin(), order.begin() + m, order.end(), [&](int a, int b) {
-            return gt(t, a) < gt(t, b) || (gt(t, a) == gt(t, b) && a < b);
-        });
-        for (int k = 0; k < m; ++k)
-            if (order[std::size_t(k)] != t) out[std::size_t(t)].push_back(order[std::size_t(k)]);
-    }
-    return out;
-}
-
 /// Greedy M-step refinement: swap the images of two samples while that lowers D_iso. Only
 /// samples whose images are near each other (`near`, on the target) are tried: after the
 /// assignment, far swaps practically never pay, and this makes a sweep O(n²·|near|).
@@ -225,6 +220,77 @@ struct Candidate {
     double d_iso = 0.0, orientation = 0.5;
     int iterations = 0;
 };
+
+/// Starts for the EM from the MDS embeddings (k = 6): every sign pattern of the axes, and the
+/// swaps of near-equal adjacent axes, scored by the D_iso of a nearest-neighbour map; the
+/// best 32 are made one-to-one by assignment. `tried` receives the number of alignments.
+std::vector<Candidate> alignmentStarts(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt,
+                                       const std::vector<Triangle>& triangles, const SampleFrames& ft, bool oriented,
+                                       int& tried) {
+    const Eigen::Index n = gs.rows();
+    constexpr int kDims = 6;
+    const Eigen::MatrixXd Xs = classicalMDS(gs, kDims), Xt = classicalMDS(gt, kDims);
+    // Axis orders to try: as sorted, and with adjacent near-equal axes swapped (on either side).
+    std::vector<std::array<int, kDims>> orders(1);
+    std::iota(orders[0].begin(), orders[0].end(), 0);
+    for (int k = 0; k + 1 < kDims && orders.size() < 4; ++k) {
+        const auto ratio = [&](const Eigen::MatrixXd& X) {
+            const double a = X.col(k).squaredNorm(), b = X.col(k + 1).squaredNorm();
+            return a > 0.0 ? b / a : 0.0;
+        };
+        if (std::max(ratio(Xs), ratio(Xt)) < 0.8) continue;
+        const std::size_t count = orders.size();
+        for (std::size_t o = 0; o < count; ++o) {
+            auto swapped = orders[o];
+            std::swap(swapped[std::size_t(k)], swapped[std::size_t(k + 1)]);
+            orders.push_back(swapped);
+        }
+    }
+    // Every sign pattern and order: a quick nearest-neighbour map scores it; the best few
+    // then get a one-to-one assignment.
+    struct Quick {
+        double score;
+        int signs;
+        std::size_t order;
+    };
+    std::vector<Quick> quick;
+    // The target embedding with axes reordered and signs flipped (bit k: axis k).
+    const auto aligned = [&](int signs, const std::array<int, kDims>& order) {
+        Eigen::MatrixXd Y(n, kDims);
+        for (int k = 0; k < kDims; ++k) Y.col(k) = ((signs >> k) & 1 ? -1.0 : 1.0) * Xt.col(order[std::size_t(k)]);
+        return Y;
+    };
+    for (std::size_t o = 0; o < orders.size(); ++o)
+        for (int signs = 0; signs < (1 << kDims); ++signs) {
+            const Eigen::MatrixXd Y = aligned(signs, orders[o]);
+            std::vector<int> nearest(static_cast<std::size_t>(n));
+            for (Eigen::Index i = 0; i < n; ++i) {
+                Eigen::Index j = 0;
+                (Y.rowwise() - Xs.row(i)).rowwise().squaredNorm().minCoeff(&j);
+                nearest[std::size_t(i)] = int(j);
+            }
+            quick.push_back({isometricDistortion(gs, gt, nearest), signs, o});
+        }
+    std::stable_sort(quick.begin(), quick.end(), [](const Quick& a, const Quick& b) { return a.score < b.score; });
+    // 32 of them: with 8, FAUST_r 004->013 and 008->018 started only from alignments the EM
+    // could not bring back (errors 0.71 and 0.30 against 0.052 and 0.092 with 32).
+    const std::size_t keep = std::min<std::size_t>(quick.size(), 32);
+    const auto embeddingCost = [&](const Eigen::MatrixXd& Y) {
+        Eigen::MatrixXd cost(n, n);
+        for (Eigen::Index i = 0; i < n; ++i) cost.row(i) = (Y.rowwise() - Xs.row(i)).rowwise().norm().transpose();
+        return cost;
+    };
+    std::vector<Candidate> starts;
+    for (std::size_t q = 0; q < keep; ++q) {
+        Candidate c;
+        c.map = solveAssignment(embeddingCost(aligned(quick[q].signs, orders[quick[q].order]))).column;
+        c.d_iso = isometricDistortion(gs, gt, c.map);
+        c.orientation = oriented ? agreement(triangles, ft, c.map) : 0.5;
+        starts.push_back(std::move(c));
+    }
+    tried = int(quick.size());
+    return starts;
+}
 
 } // namespace
 
@@ -282,78 +348,17 @@ SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, c
             starts.push_back(std::move(c));
         }
     } else {
-    constexpr int kDims = 6;
-    const Eigen::MatrixXd Xs = classicalMDS(gs, kDims), Xt = classicalMDS(gt, kDims);
-    // Axis orders to try: as sorted, and with adjacent near-equal axes swapped (on either side).
-    std::vector<std::array<int, kDims>> orders(1);
-    std::iota(orders[0].begin(), orders[0].end(), 0);
-    for (int k = 0; k + 1 < kDims && orders.size() < 4; ++k) {
-        const auto ratio = [&](const Eigen::MatrixXd& X) {
-            const double a = X.col(k).squaredNorm(), b = X.col(k + 1).squaredNorm();
-            return a > 0.0 ? b / a : 0.0;
-        };
-        if (std::max(ratio(Xs), ratio(Xt)) < 0.8) continue;
-        const std::size_t count = orders.size();
-        for (std::size_t o = 0; o < count; ++o) {
-            auto swapped = orders[o];
-            std::swap(swapped[std::size_t(k)], swapped[std::size_t(k + 1)]);
-            orders.push_back(swapped);
-        }
-    }
-    // Every sign pattern and order: a quick nearest-neighbour map scores it; the best few
-    // then get a one-to-one assignment.
-    struct Quick {
-        double score;
-        int signs;
-        std::size_t order;
-    };
-    std::vector<Quick> quick;
-    for (std::size_t o = 0; o < orders.size(); ++o)
-        for (int signs = 0; signs < (1 << kDims); ++signs) {
-            const auto& order = orders[o];
-            Eigen::MatrixXd Y(n, kDims);
-            for (int k = 0; k < kDims; ++k)
-                Y.col(k) = ((signs >> k) & 1 ? -1.0 : 1.0) * Xt.col(order[std::size_t(k)]);
-            std::vector<int> nearest(static_cast<std::size_t>(n));
-            for (Eigen::Index i = 0; i < n; ++i) {
-                Eigen::Index j = 0;
-                (Y.rowwise() - Xs.row(i)).rowwise().squaredNorm().minCoeff(&j);
-                nearest[std::size_t(i)] = int(j);
-            }
-            quick.push_back({isometricDistortion(gs, gt, nearest), signs, o});
-        }
-    std::stable_sort(quick.begin(), quick.end(), [](const Quick& a, const Quick& b) { return a.score < b.score; });
-    // 32 of them: with 8, FAUST_r 004->013 and 008->018 started only from alignments the EM
-    // could not bring back (errors 0.71 and 0.30 against 0.052 and 0.092 with 32).
-    const std::size_t keep = std::min<std::size_t>(quick.size(), 32);
-    const auto embeddingCost = [&](const Eigen::MatrixXd& Y) {
-        Eigen::MatrixXd cost(n, n);
-        for (Eigen::Index i = 0; i < n; ++i) cost.row(i) = (Y.rowwise() - Xs.row(i)).rowwise().norm().transpose();
-        return cost;
-    };
-    for (std::size_t q = 0; q < keep; ++q) {
-        const int signs = quick[q].signs;
-        const auto& order = orders[quick[q].order];
-        Eigen::MatrixXd Y(n, kDims);
-        for (int k = 0; k < kDims; ++k) Y.col(k) = ((signs >> k) & 1 ? -1.0 : 1.0) * Xt.col(order[std::size_t(k)]);
-        Candidate c;
-        c.map = solveAssignment(embeddingCost(Y)).column;
-        c.d_iso = isometricDistortion(gs, gt, c.map);
-        c.orientation = oriented ? agreement(triangles, ft, c.map) : 0.5;
-        starts.push_back(std::move(c));
-    }
-    out.candidates = int(quick.size());
+        starts = alignmentStarts(gs, gt, triangles, ft, oriented, out.candidates);
     }
 
-    // Run the EM from the best start; with orientation, from the best orientation-keeping
-    // start too, and keep the orientation-keeping result unless it is clearly worse.
     // With orientation, the EM's likelihood also weighs how each correspondence keeps the
     // turning sense of its neighbours' images: P ∝ exp(−d_iso − w·turned), w = the option.
     const double w = oriented ? options.orientation_weight : 0.0;
     std::vector<std::size_t> first(std::size_t(n) + 1, 0);
     for (const Triangle& t : triangles) ++first[std::size_t(t.i) + 1];
     for (std::size_t i = 0; i < std::size_t(n); ++i) first[i + 1] += first[i];
-    const std::vector<std::vector<int>> near = nearestSamples(gt, 16);
+    std::vector<std::vector<int>> near(static_cast<std::size_t>(n));
+    for (int t = 0; t < int(n); ++t) near[std::size_t(t)] = nearestOf(gt, t, 16);
     const auto objective = [&](const std::vector<int>& m) {
         const double d = isometricDistortion(gs, gt, m);
         return w > 0.0 ? d + w * (1.0 - agreement(triangles, ft, m)) : d;
@@ -379,9 +384,8 @@ SampleMatch matchSamples(const Eigen::MatrixXd& gs, const Eigen::MatrixXd& gt, c
         r.orientation = oriented ? agreement(triangles, ft, r.map) : 0.5;
         return r;
     };
-    // Every start runs to convergence; the lowest D_iso wins, among the orientation-keeping
-    // results when there are any.
-    // The starts are independent: run in parallel, collected in order.
+    // Every start runs to convergence (in parallel; collected in order); the lowest D_iso wins,
+    // among the orientation-keeping results when there are any.
     std::vector<Candidate> finals(starts.size());
     tbb::parallel_for(std::size_t(0), starts.size(), [&](std::size_t k) { finals[k] = em(starts[k]); });
     Candidate result;
@@ -429,7 +433,7 @@ std::vector<Eigen::Vector3d> vertexNormals(const Mesh& mesh) {
 /// One side of the problem: samples, their normalised distances, their frames.
 struct Side {
     Samples samples;
-    SampleDistances distances; ///< for the EM (geodesic or biharmonic), over their maximum
+    Eigen::MatrixXd between;   ///< for the EM: geodesic or biharmonic, over their maximum
     SampleDistances geodesic;  ///< for the dense map, over the geodesic diameter
     double diameter = 1.0;     ///< geodesic
     SampleFrames frames;
@@ -466,13 +470,19 @@ namespace {
 struct Piece {
     Mesh mesh;
     std::vector<int> original;
-    bool whole = true;
+    bool whole = true; ///< the input is its own main piece (mesh and original left empty)
 };
 
 Piece mainPiece(const Mesh& mesh) {
     Piece p;
     int count = 0;
     const std::vector<int> label = faceComponents(mesh, &count);
+    if (count <= 1) {
+        std::vector<char> used(mesh.vertices.size(), 0);
+        for (const auto& t : mesh.faces)
+            for (int v : t) used[std::size_t(v)] = 1;
+        if (std::all_of(used.begin(), used.end(), [](char u) { return u != 0; })) return p; // whole: no copy
+    }
     std::vector<std::size_t> size(std::size_t(std::max(count, 1)), 0);
     for (int l : label) ++size[std::size_t(l)];
     const int keep = int(std::max_element(size.begin(), size.end()) - size.begin());
@@ -491,7 +501,7 @@ Piece mainPiece(const Mesh& mesh) {
             const auto& t = mesh.faces[f];
             p.mesh.faces.push_back({index[std::size_t(t[0])], index[std::size_t(t[1])], index[std::size_t(t[2])]});
         }
-    p.whole = p.original.size() == mesh.vertices.size();
+    p.whole = false;
     return p;
 }
 
@@ -539,11 +549,11 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
     const auto needs = [&](const Mesh& m) { return coarse > 0 && double(m.vertices.size()) > 2.5 * double(coarse); };
     if (!needs(source) && !needs(target)) return matchResolution(source, target, options);
     if (options.on_stage) options.on_stage("decimate");
-    const auto t0 = std::chrono::steady_clock::now();
+    auto clock = std::chrono::steady_clock::now();
     Decimation ds, dt;
     tbb::parallel_invoke([&] { ds = needs(source) ? decimate(source, coarse) : decimate(source, source.vertices.size()); },
                          [&] { dt = needs(target) ? decimate(target, coarse) : decimate(target, target.vertices.size()); });
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double decimating = seconds(clock);
     if (!ds.decimated && !dt.decimated) return matchResolution(source, target, options);
     MatchOptions o = options;
     o.samples = count;
@@ -555,7 +565,7 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
     // distances only as far as the fit looks (3.5 sampling radii: beyond the 12 nearest
     // anchors), which costs a few full marches per mesh. Vertices it does not reach keep the
     // image of the coarse vertex they were merged into.
-    const auto t1 = std::chrono::steady_clock::now();
+    clock = std::chrono::steady_clock::now();
     const double reach = 3.5 * std::max(m.source_radius, m.target_radius);
     DistanceRows rs, rt;
     tbb::parallel_invoke([&] { rs = GeodesicSolver(source).distanceRows(m.source_samples, reach); },
@@ -587,10 +597,10 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
     for (std::size_t v = 0; v < fine.size(); ++v)
         if (fine[v] < 0) fine[v] = dt.original[std::size_t(group[v])];
     m.dense = std::move(fine);
-    m.seconds.dense += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    m.seconds.dense += seconds(clock);
     m.coarse_source_vertices = ds.mesh.vertices.size();
     m.coarse_target_vertices = dt.mesh.vertices.size();
-    m.seconds.decimate = seconds;
+    m.seconds.decimate = decimating;
     return m;
 }
 
@@ -626,10 +636,11 @@ Match matchResolution(const Mesh& source, const Mesh& target, const MatchOptions
         side->geodesic = solver->sampleDistances(side->samples.vertices);
         side->diameter = normalise(side->geodesic);
         if (options.distance == DistanceKind::Biharmonic) {
-            side->distances = BiharmonicDistance(*mesh, options.eigenpairs).sampleDistances(side->samples.vertices);
-            normalise(side->distances);
+            SampleDistances b = BiharmonicDistance(*mesh, options.eigenpairs).sampleDistances(side->samples.vertices);
+            normalise(b);
+            side->between = std::move(b.between);
         } else {
-            side->distances = side->geodesic;
+            side->between = side->geodesic.between;
         }
         const auto normals = vertexNormals(*mesh);
         for (int v : side->samples.vertices) {
@@ -642,7 +653,7 @@ Match matchResolution(const Mesh& source, const Mesh& target, const MatchOptions
     out.seconds.distances = seconds(clock);
 
     stage("match samples");
-    const SampleMatch sm = matchSamples(S.distances.between, T.distances.between, S.frames, T.frames, options);
+    const SampleMatch sm = matchSamples(S.between, T.between, S.frames, T.frames, options);
     out.sample_map = sm.map;
     out.d_iso = sm.d_iso;
     out.initial_d_iso = sm.initial_d_iso;
