@@ -195,8 +195,7 @@ int GeodesicSolver::checked(int v) const {
 
 std::vector<double> GeodesicSolver::distances(const std::vector<int>& sources, double radius) const {
     std::vector<double> d(internal_.size(), kInf);
-    Scratch s;
-    march(s, sources, [&](int v, double dv) {
+    march(localScratch(), sources, [&](int v, double dv) {
         if (dv > radius) return Visit::Stop; // accepted in order: every later one is farther
         d[v] = dv;
         return Visit::Expand;

@@ -19,6 +19,26 @@ int argminOfRow(const DistanceRows& rows, Eigen::Index k) {
     rows.row(k).minCoeff(&at);
     return int(at);
 }
+/// The K anchors nearest to column `at` of `rows` (ties: lower anchor), in order[0..K).
+void nearestAnchors(const DistanceRows& rows, Eigen::Index at, int K, std::vector<int>& order) {
+    order.resize(std::size_t(rows.rows()));
+    std::iota(order.begin(), order.end(), 0);
+    std::partial_sort(order.begin(), order.begin() + K, order.end(), [&](int a, int b) {
+        const float da = rows(a, at), db = rows(b, at);
+        return da < db || (da == db && a < b);
+    });
+}
+
+/// The fit's cost Σ |s[k] − t[k]|; a pair both unreached (distances cut at a radius) is no
+/// evidence either way and adds nothing.
+float fitCost(const float* s, const float* t, int K) {
+    float cost = 0.0f;
+    for (int k = 0; k < K; ++k) {
+        const float d = s[k] - t[k];
+        if (d == d) cost += std::abs(d);
+    }
+    return cost;
+}
 } // namespace
 
 std::vector<int> denseMap(const DistanceRows& source, const DistanceRows& target, const DenseMapOptions& options) {
@@ -53,13 +73,8 @@ std::vector<int> denseMap(const DistanceRows& source, const DistanceRows& target
             const std::vector<int>& members = group[std::size_t(g)];
             if (members.empty()) continue;
             // The K anchors nearest to this group's anchor (itself first).
-            std::vector<int> anchors(static_cast<std::size_t>(m));
-            std::iota(anchors.begin(), anchors.end(), 0);
-            const int a0 = anchorVertex[std::size_t(g)];
-            std::partial_sort(anchors.begin(), anchors.begin() + K, anchors.end(), [&](int a, int b) {
-                const float da = source(a, a0), db = source(b, a0);
-                return da < db || (da == db && a < b);
-            });
+            std::vector<int> anchors;
+            nearestAnchors(source, anchorVertex[std::size_t(g)], K, anchors);
             anchors.resize(std::size_t(K));
             // Candidates: target vertices about as far from the group anchor's image.
             float reach = 0.0f;
@@ -83,13 +98,7 @@ std::vector<int> denseMap(const DistanceRows& source, const DistanceRows& target
                 float best = inf;
                 int bestW = candidates[0];
                 for (std::size_t c = 0; c < nc; ++c) {
-                    const float* t = &td[c * std::size_t(K)];
-                    float cost = 0.0f;
-                    for (int a = 0; a < K; ++a) {
-                        // Both unreached (distances cut at a radius): no evidence either way.
-                        const float d = sd[std::size_t(a)] - t[a];
-                        if (d == d) cost += std::abs(d);
-                    }
+                    const float cost = fitCost(sd.data(), &td[c * std::size_t(K)], K);
                     if (cost < best) best = cost, bestW = candidates[c];
                 }
                 out[std::size_t(v)] = bestW;
@@ -107,25 +116,18 @@ std::vector<int> denseMapAmong(const DistanceRows& source, const DistanceRows& t
     const int K = int(std::clamp<Eigen::Index>(options.anchors, 1, m));
     std::vector<int> out(std::size_t(ns), -1);
     tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, ns, 256), [&](const auto& range) {
-        std::vector<int> order(static_cast<std::size_t>(m));
+        std::vector<int> order;
+        std::vector<float> sd(static_cast<std::size_t>(K)), td(static_cast<std::size_t>(K));
         for (Eigen::Index v = range.begin(); v != range.end(); ++v) {
             const int g = group[std::size_t(v)];
             if (g < 0 || std::size_t(g) >= candidates.size() || candidates[std::size_t(g)].empty()) continue;
-            // v's K nearest anchors.
-            std::iota(order.begin(), order.end(), 0);
-            std::partial_sort(order.begin(), order.begin() + K, order.end(), [&](int a, int b) {
-                const float da = source(a, v), db = source(b, v);
-                return da < db || (da == db && a < b);
-            });
+            nearestAnchors(source, v, K, order); // v's own K nearest anchors
+            for (int k = 0; k < K; ++k) sd[std::size_t(k)] = source(order[std::size_t(k)], v);
             float best = std::numeric_limits<float>::infinity();
             int bestW = -1;
             for (int w : candidates[std::size_t(g)]) {
-                float cost = 0.0f;
-                for (int k = 0; k < K; ++k) {
-                    const int a = order[std::size_t(k)];
-                    const float d = source(a, v) - target(a, w);
-                    if (d == d) cost += std::abs(d); // both unreached: no evidence
-                }
+                for (int k = 0; k < K; ++k) td[std::size_t(k)] = target(order[std::size_t(k)], w);
+                const float cost = fitCost(sd.data(), td.data(), K);
                 if (cost < best || (cost == best && w < bestW)) best = cost, bestW = w;
             }
             out[std::size_t(v)] = bestW;
