@@ -67,14 +67,9 @@ std::string sparsePath(const std::string& output) {
     return (p.parent_path() / (p.stem().string() + ".sparse" + p.extension().string())).string();
 }
 
-Json meshJson(const std::string& file, const Mesh& mesh) {
-    const Topology topo = analyzeTopology(mesh);
-    return Json{{"file", file},
-                {"vertices", mesh.vertices.size()},
-                {"faces", mesh.faces.size()},
-                {"boundary_edges", topo.boundary_edges},
-                {"components", topo.components},
-                {"genus", topo.closed_manifold && topo.components == 1 ? Json(topo.genus) : Json(nullptr)}};
+/// Appends the keys of `part` to `j`, in order.
+void append(Json& j, const Json& part) {
+    for (auto it = part.begin(); it != part.end(); ++it) j[it.key()] = it.value();
 }
 
 int runMatch(const MatchArgs& a, const Common& c) {
@@ -122,29 +117,14 @@ int runMatch(const MatchArgs& a, const Common& c) {
     if (!c.json.empty()) {
         Json j;
         j["command"] = "match";
-        j["source"] = meshJson(a.source, source);
-        j["target"] = meshJson(a.target, target);
+        j["source"] = cli::meshReport(a.source, source, analyzeTopology(source));
+        j["target"] = cli::meshReport(a.target, target, analyzeTopology(target));
         j["side"] = "none";
         j["distance"] = a.distance;
         j["selected_levels"] = nullptr;
-        j["samples"] = m.source_samples.size();
-        j["sampling_radius"] = {{"source", m.source_radius}, {"target", m.target_radius}};
-        j["D_iso"] = m.d_iso;
-        j["initial_D_iso"] = m.initial_d_iso;
-        j["em_iterations"] = m.iterations;
-        j["alignments_tried"] = m.candidates;
-        j["families_ranked"] = m.families;
-        j["orientation_kept"] = m.orientation;
         j["map"] = a.output;
         j["sparse_map"] = sparsePath(a.output);
-        j["decimated_to"] = m.coarse_source_vertices > 0
-                                ? Json{{"source", m.coarse_source_vertices}, {"target", m.coarse_target_vertices}}
-                                : Json(nullptr);
-        j["seconds"] = {{"decimate", m.seconds.decimate},
-                        {"sampling", m.seconds.sampling},
-                        {"distances", m.seconds.distances},
-                        {"em", m.seconds.em},
-                        {"dense", m.seconds.dense}};
+        append(j, cli::matchReport(m));
         j["peak_memory_mib"] = peakMemoryMiB();
         writeTextFile(c.json, j.dump(2) + "\n");
     }
@@ -188,23 +168,7 @@ int runEval(const EvalArgs& a, const Common& c) {
         j["target"] = a.target;
         j["map"] = a.map;
         j["gt"] = a.gt;
-        j["evaluated"] = e.evaluated;
-        j["mean_error"] = e.mean_error;
-        j["mean_error_sym"] = e.mean_error_sym;
-        j["symmetric_ground_truth"] = gt.hasSymmetric();
-        j["symmetric_chosen"] = e.symmetric_chosen;
-        j["D_grd"] = e.D_grd;
-        j["D_grd_normalized"] = e.D_grd_normalized;
-        j["sampling_radius"] = e.radius;
-        j["sqrt_area"] = e.sqrt_area;
-        Json curve = Json::array(), curveSym = Json::array();
-        const std::vector<double> x = curveThresholds();
-        for (std::size_t k = 0; k < x.size(); ++k) {
-            curve.push_back({{"x", x[k]}, {"fraction", e.curve[k]}});
-            curveSym.push_back({{"x", x[k]}, {"fraction", e.curve_sym[k]}});
-        }
-        j["curve"] = curve;
-        j["curve_sym"] = curveSym;
+        append(j, cli::evaluationReport(e, gt.hasSymmetric()));
         j["seconds"] = cli::stageSeconds(p);
         writeTextFile(c.json, j.dump(2) + "\n");
     }
@@ -273,16 +237,8 @@ int runField(const FieldArgs& a, const Common& c) {
     if (!c.json.empty()) {
         Json j;
         j["command"] = "field";
-        j["input"] = {{"file", a.mesh},
-                      {"vertices", mesh.vertices.size()},
-                      {"faces", mesh.faces.size()},
-                      {"boundary_edges", topo.boundary_edges},
-                      {"nonmanifold_edges", topo.nonmanifold_edges},
-                      {"components", topo.components},
-                      {"closed_manifold", topo.closed_manifold},
-                      {"genus", topo.closed_manifold && topo.components == 1 ? Json(topo.genus) : Json(nullptr)}};
-        const Json report = cli::fieldReport(field, vox);
-        for (auto it = report.begin(); it != report.end(); ++it) j[it.key()] = it.value();
+        j["input"] = cli::meshReport(a.mesh, mesh, topo);
+        append(j, cli::fieldReport(field, vox));
         j["seconds"] = cli::stageSeconds(p);
         j["peak_memory_mib"] = peakMemoryMiB();
         writeTextFile(c.json, j.dump(2) + "\n");

@@ -2,6 +2,60 @@
 
 namespace topomatch::cli {
 
+Json meshReport(const std::string& file, const Mesh& mesh, const Topology& topo) {
+    return Json{{"file", file},
+                {"vertices", mesh.vertices.size()},
+                {"faces", mesh.faces.size()},
+                {"boundary_edges", topo.boundary_edges},
+                {"nonmanifold_edges", topo.nonmanifold_edges},
+                {"components", topo.components},
+                {"closed_manifold", topo.closed_manifold},
+                {"genus", topo.closed_manifold && topo.components == 1 ? Json(topo.genus) : Json(nullptr)}};
+}
+
+Json matchReport(const Match& m) {
+    Json j;
+    j["samples"] = m.source_samples.size();
+    j["sampling_radius"] = {{"source", m.source_radius}, {"target", m.target_radius}};
+    j["D_iso"] = m.d_iso;
+    j["initial_D_iso"] = m.initial_d_iso;
+    j["em_iterations"] = m.iterations;
+    j["alignments_tried"] = m.candidates;
+    j["families_ranked"] = m.families;
+    j["orientation_kept"] = m.orientation;
+    j["decimated_to"] = m.coarse_source_vertices > 0
+                            ? Json{{"source", m.coarse_source_vertices}, {"target", m.coarse_target_vertices}}
+                            : Json(nullptr);
+    j["seconds"] = {{"decimate", m.seconds.decimate},
+                    {"sampling", m.seconds.sampling},
+                    {"distances", m.seconds.distances},
+                    {"em", m.seconds.em},
+                    {"dense", m.seconds.dense}};
+    return j;
+}
+
+Json evaluationReport(const Evaluation& e, bool symmetricGroundTruth) {
+    Json j;
+    j["evaluated"] = e.evaluated;
+    j["mean_error"] = e.mean_error;
+    j["mean_error_sym"] = e.mean_error_sym;
+    j["symmetric_ground_truth"] = symmetricGroundTruth;
+    j["symmetric_chosen"] = e.symmetric_chosen;
+    j["D_grd"] = e.D_grd;
+    j["D_grd_normalized"] = e.D_grd_normalized;
+    j["sampling_radius"] = e.radius;
+    j["sqrt_area"] = e.sqrt_area;
+    Json curve = Json::array(), curveSym = Json::array();
+    const std::vector<double> x = curveThresholds();
+    for (std::size_t k = 0; k < x.size(); ++k) {
+        curve.push_back({{"x", x[k]}, {"fraction", e.curve[k]}});
+        curveSym.push_back({{"x", x[k]}, {"fraction", e.curve_sym[k]}});
+    }
+    j["curve"] = curve;
+    j["curve_sym"] = curveSym;
+    return j;
+}
+
 Json fieldReport(const Field& f, const Voxelization& vox) {
     Json j;
     j["side"] = sideName(f.side);

@@ -1,8 +1,11 @@
 // JSON reports of the CLI commands (nlohmann::json, keys in a fixed order).
 #pragma once
 
+#include "topomatch/evaluate.h"
 #include "topomatch/field.h"
 #include "topomatch/levels.h"
+#include "topomatch/match.h"
+#include "topomatch/mesh.h"
 #include "topomatch/progress.h"
 
 #include <nlohmann/json.hpp>
@@ -11,7 +14,13 @@ namespace topomatch::cli {
 
 using Json = nlohmann::ordered_json;
 
+/// An input mesh: file, counts, boundary and non-manifold edges, components, genus.
+Json meshReport(const std::string& file, const Mesh& mesh, const Topology& topology);
 Json fieldReport(const Field& field, const Voxelization& vox);
+/// The matcher's figures (samples, radii, D_iso, EM counts, decimation, stage seconds).
+Json matchReport(const Match& match);
+/// eval's figures (errors, D_grd, the two curves).
+Json evaluationReport(const Evaluation& evaluation, bool symmetricGroundTruth);
 Json levelsReport(const LevelSweep& sweep);
 Json stageSeconds(const Progress& progress);
 
