@@ -84,7 +84,12 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices) {
             i = j;
         }
     }
-    const auto& P = mesh.vertices;
+    // Positions relative to the bounding-box centre: a quadric's plane offsets d = -n·p square
+    // to |p|², which cancels catastrophically for shapes far from the origin.
+    const auto [lo, hi] = bounds(mesh);
+    const Eigen::Vector3d centre = 0.5 * (lo + hi);
+    std::vector<Eigen::Vector3d> P(mesh.vertices);
+    for (auto& p : P) p -= centre;
     std::vector<Quadric> Q(n);
     for (const auto& t : faces) {
         const Eigen::Vector3d c = (P[t[1]] - P[t[0]]).cross(P[t[2]] - P[t[0]]);
@@ -195,7 +200,7 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices) {
         if (alive[v]) {
             coarse[v] = int(d.original.size());
             d.original.push_back(int(v));
-            d.mesh.vertices.push_back(P[v]);
+            d.mesh.vertices.push_back(mesh.vertices[v]);
         }
     d.representative.resize(n);
     for (std::size_t v = 0; v < n; ++v) {

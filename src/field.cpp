@@ -805,6 +805,7 @@ Field solveField(const Voxelization& vox, const FieldOptions& opt) {
 
     Field f;
     f.side = opt.side;
+    f.unit = vox.unit;
     f.voxel_size = h;
     f.rho = vox.rho;
     f.active_voxels = dom.size;
@@ -840,6 +841,8 @@ void writeField(const std::string& path, const Field& field) {
     meta.insertMeta("vmax", openvdb::DoubleMetadata(field.vmax));
     meta.insertMeta("side", openvdb::StringMetadata(sideName(field.side)));
     meta.insertMeta("voxel_size", openvdb::DoubleMetadata(field.voxel_size));
+    // The grids' transforms and sdf values are in grid units: world = unit × grid.
+    meta.insertMeta("unit", openvdb::DoubleMetadata(field.unit));
     meta.insertMeta("iterations", openvdb::Int32Metadata(field.iterations));
     meta.insertMeta("residual", openvdb::DoubleMetadata(field.residual));
     meta.insertMeta("creator", openvdb::StringMetadata("topomatch"));
@@ -954,13 +957,14 @@ Field readField(const std::string& path) {
         f.side = parseSide(meta->metaValue<std::string>("side"));
         if (auto m = (*meta)["iterations"]) f.iterations = meta->metaValue<int32_t>("iterations");
         if (auto m = (*meta)["residual"]) f.residual = meta->metaValue<double>("residual");
+        if (auto m = (*meta)["unit"]) f.unit = meta->metaValue<double>("unit");
     } catch (const InputError&) {
         throw InputError(path + ": metadata 'side' is neither inner nor outer");
     } catch (const std::exception&) {
         throw InputError(path + ": metadata rho, vmax, side, voxel_size missing or of the wrong type");
     }
-    if (!(f.rho > 0.0) || !(f.voxel_size > 0.0) || !std::isfinite(f.vmax))
-        throw InputError(path + ": metadata rho/voxel_size/vmax out of range");
+    if (!(f.rho > 0.0) || !(f.voxel_size > 0.0) || !std::isfinite(f.vmax) || gridUnit(f.unit) != f.unit)
+        throw InputError(path + ": metadata rho/voxel_size/vmax/unit out of range");
     f.active_voxels = f.density->activeVoxelCount();
     return f;
 }

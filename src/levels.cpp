@@ -23,11 +23,12 @@ std::vector<double> levelParameters(double step) {
     return t;
 }
 
-Mesh meshIsosurface(const openvdb::FloatGrid& grid, double iso, bool insideBelow) {
+Mesh meshIsosurface(const openvdb::FloatGrid& grid, double iso, bool insideBelow, double unit) {
     // volumeToMesh treats GRID_LEVEL_SET as inside-below and everything else as inside-above;
-    // give it a shallow copy with the class we mean.
+    // give it a shallow copy with the class we mean. It returns float points: extract in index
+    // space (small numbers) and map them to world in double, so that shapes far from the origin
+    // keep their precision.
     auto g = openvdb::FloatGrid::create(std::const_pointer_cast<openvdb::FloatTree>(grid.treePtr()));
-    g->setTransform(grid.transform().copy());
     g->setGridClass(insideBelow ? openvdb::GRID_LEVEL_SET : openvdb::GRID_FOG_VOLUME);
     std::vector<openvdb::Vec3s> pts;
     std::vector<openvdb::Vec3I> tris;
@@ -35,7 +36,11 @@ Mesh meshIsosurface(const openvdb::FloatGrid& grid, double iso, bool insideBelow
     openvdb::tools::volumeToMesh(*g, pts, tris, quads, iso, 0.0, false);
     Mesh m;
     m.vertices.resize(pts.size());
-    for (std::size_t i = 0; i < pts.size(); ++i) m.vertices[i] = {pts[i].x(), pts[i].y(), pts[i].z()};
+    const openvdb::math::Transform& xf = grid.transform();
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+        const openvdb::Vec3d w = xf.indexToWorld(openvdb::Vec3d(pts[i].x(), pts[i].y(), pts[i].z())) * unit;
+        m.vertices[i] = {w.x(), w.y(), w.z()};
+    }
     m.faces.reserve(tris.size() + 2 * quads.size());
     // volumeToMesh winds faces clockwise seen from outside: reverse every face.
     for (const auto& t : tris) m.faces.push_back({int(t[0]), int(t[2]), int(t[1])});
@@ -65,7 +70,7 @@ openvdb::FloatGrid::Ptr levelGrid(const Field& f) {
     auto tree = std::make_shared<openvdb::FloatTree>(f.sdf->tree(), bg, openvdb::TopologyCopy());
     tree->topologyUnion(f.density->tree());
     tree->voxelizeActiveTiles();
-    const float invRho = float(1.0 / f.rho);
+    const float invRho = float(f.unit / f.rho); // sdf values are in grid units
     openvdb::tree::LeafManager<openvdb::FloatTree> leaves(*tree);
     leaves.foreach([&](openvdb::FloatTree::LeafNodeType& leaf, std::size_t) {
         openvdb::tree::ValueAccessor<const openvdb::FloatTree> vAcc(f.density->tree());
@@ -90,9 +95,9 @@ openvdb::FloatGrid::Ptr levelGrid(const Field& f) {
 }
 
 Mesh levelSurface(const Field& f, const openvdb::FloatGrid& g, double t) {
-    if (t <= 0.0) return meshIsosurface(*f.sdf, 0.0, true); // the input surface itself
+    if (t <= 0.0) return meshIsosurface(*f.sdf, 0.0, true, f.unit); // the input surface itself
     const double c = levelValue(t, f.vmax);
-    return meshIsosurface(g, f.side == Side::Inner ? c : -c, false);
+    return meshIsosurface(g, f.side == Side::Inner ? c : -c, false, f.unit);
 }
 
 } // namespace

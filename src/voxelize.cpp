@@ -64,6 +64,12 @@ openvdb::FloatGrid::Ptr levelSet(const Mesh& mesh, const Eigen::Vector3d& origin
 
 } // namespace
 
+double gridUnit(double voxelSize) {
+    if (!(voxelSize > 0.0) || !std::isfinite(voxelSize)) return 1.0;
+    if (voxelSize >= 0x1p-8 && voxelSize <= 0x1p10) return 1.0;
+    return std::exp2(std::round(std::log2(voxelSize)));
+}
+
 double voxelSizeForTarget(const Mesh& mesh, std::size_t target) {
     if (target < 1) throw InputError("voxel target must be positive");
     const double vol = std::abs(signedVolume(mesh));
@@ -80,13 +86,23 @@ Voxelization voxelize(const Mesh& input, const VoxelizeOptions& opt) {
     Mesh mesh = input;
     Voxelization out;
     if (opt.cap_holes) out.capped_holes = capHoles(mesh);
-    const auto [lo, hi] = bounds(mesh);
-    const double extent = (hi - lo).maxCoeff();
+    auto [lo, hi] = bounds(mesh);
+    double extent = (hi - lo).maxCoeff();
     if (!(extent > 0.0) || !std::isfinite(extent)) throw InputError("mesh has no extent (all vertices coincide)");
+    // OpenVDB refuses transforms whose voxels are below about 1.4e-5 (ScaleMap's determinant
+    // test), and float distances lose range far from 1: shapes whose voxels would fall outside
+    // [2^-8, 2^10] are voxelized in a frame scaled by a power of two, which is exact. From here
+    // on, lengths are in grid units.
+    const double unit = gridUnit(opt.voxel_size > 0.0 ? opt.voxel_size : extent / 128.0);
+    if (unit != 1.0) {
+        for (auto& p : mesh.vertices) p /= unit;
+        lo /= unit, hi /= unit, extent /= unit;
+    }
     const Eigen::Vector3d origin = 0.5 * (lo + hi);
-    out.mesh_volume = std::abs(signedVolume(mesh));
+    const double volume = std::abs(signedVolume(mesh));
+    out.mesh_volume = volume * unit * unit * unit;
 
-    double h = opt.voxel_size;
+    double h = opt.voxel_size / unit;
     const bool fixedSize = h > 0.0;
     if (!fixedSize) {
         h = voxelSizeForTarget(mesh, opt.target_voxels);
@@ -100,7 +116,7 @@ Voxelization voxelize(const Mesh& input, const VoxelizeOptions& opt) {
         }
     }
     if (opt.max_memory > 0) {
-        const double expected = fixedSize ? out.mesh_volume / (h * h * h) : double(opt.target_voxels);
+        const double expected = fixedSize ? volume / (h * h * h) : double(opt.target_voxels);
         const double bytes = expected * double(kVoxelizeBytesPerVoxel);
         if (bytes > double(opt.max_memory)) {
             char msg[200];
@@ -111,9 +127,12 @@ Voxelization voxelize(const Mesh& input, const VoxelizeOptions& opt) {
             throw InputError(msg);
         }
     }
-    if (extent / h > 8192.0)
-        throw InputError("voxel size " + std::to_string(h) + " is too small for a shape of extent " +
-                         std::to_string(extent));
+    if (extent / h > 8192.0) {
+        char msg[200];
+        std::snprintf(msg, sizeof msg, "voxel size %.4g is too small for a shape of extent %.4g (at most 8192 voxels across)",
+                      h * unit, extent * unit);
+        throw InputError(msg);
+    }
 
     auto grid = levelSet(mesh, origin, h, opt.exterior_band);
     Count c = countInterior(grid->tree());
@@ -129,13 +148,18 @@ Voxelization voxelize(const Mesh& input, const VoxelizeOptions& opt) {
     }
     // Voxels "inside" a zero-thickness sheet lie within half a voxel of it: a real interior
     // reaches deeper than that.
-    if (c.interior == 0 || -double(c.minValue) < 1.5 * h)
-        throw InputError("mesh encloses no volume at voxel size " + std::to_string(h) +
-                         " (flat, or open with holes that could not be closed)");
+    if (c.interior == 0 || -double(c.minValue) < 1.5 * h) {
+        char msg[200];
+        std::snprintf(msg, sizeof msg,
+                      "mesh encloses no volume at voxel size %.4g (flat, or open with holes that could not be closed)",
+                      h * unit);
+        throw InputError(msg);
+    }
     out.sdf = grid;
-    out.voxel_size = h;
+    out.unit = unit;
+    out.voxel_size = h * unit;
     out.interior_voxels = c.interior;
-    out.rho = -double(c.minValue);
+    out.rho = -double(c.minValue) * unit;
     return out;
 }
 

@@ -193,3 +193,44 @@ TEST_CASE("the field cache: each field solved once, read back from disk, a damag
     CHECK(sweepKey(glued, Side::Inner, finer) != key);
     CHECK(sweepKey(glued, Side::Outer, o) != key);
 }
+
+TEST_CASE("tiny, huge and far-away coordinates: the same levels and a map as good") {
+    const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
+    MethodOptions o = small();
+    o.side = SideMode::Inner;
+    const MethodResult plain = matchShapes(glued, free, o);
+    REQUIRE(plain.found);
+    struct Frame {
+        const char* name;
+        double scale;
+        V shift;
+    };
+    // 1e-30: OpenVDB cannot hold such voxels (it refused below about 1.4e-5). 1e9 away: float
+    // coordinates there are 64 units apart.
+    for (const Frame& f : {Frame{"tiny", 1e-30, V::Zero()}, Frame{"huge", 1e30, V::Zero()},
+                           Frame{"far", 1.0, V(1e9, -2e9, 5e8)}}) {
+        const std::string name = f.name;
+        CAPTURE(name);
+        const auto moved = [&](Mesh m) {
+            for (auto& p : m.vertices) p = p * f.scale + f.shift;
+            return m;
+        };
+        const MethodResult r = matchShapes(moved(glued), moved(free), o);
+        REQUIRE(r.found);
+        CHECK(r.levels.source_t == plain.levels.source_t);
+        CHECK(r.levels.genus == plain.levels.genus);
+        CHECK(r.sweeps[0].field.voxel_size == doctest::Approx(plain.sweeps[0].field.voxel_size * f.scale).epsilon(1e-3));
+        CHECK(r.sweeps[0].field.rho == doctest::Approx(plain.sweeps[0].field.rho * f.scale).epsilon(0.02));
+        // The level surface is where the plain one is, in the moved frame.
+        const auto [lo, hi] = bounds(r.source_surface);
+        const auto [plo, phi] = bounds(plain.source_surface);
+        CHECK(((lo - f.shift) / f.scale - plo).norm() < 0.02);
+        CHECK(((hi - f.shift) / f.scale - phi).norm() < 0.02);
+        checkMap(r, glued, free);
+        const double agree = partAgreement(glued, free, r.dense, true, false);
+        MESSAGE(name << ": part agreement " << agree << ", off the forearms "
+                       << partAgreement(glued, free, r.dense, true, false, 6));
+        CHECK(agree > 0.75);
+        CHECK(partAgreement(glued, free, r.dense, true, false, 6) > 0.9);
+    }
+}

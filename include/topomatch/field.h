@@ -51,7 +51,8 @@ std::size_t availableMemory();
 
 struct Field {
     Side side = Side::Inner;
-    double voxel_size = 0.0;
+    double unit = 1.0;              ///< world units per grid unit (Voxelization::unit)
+    double voxel_size = 0.0;        ///< world units, as rho
     double rho = 0.0;
     double vmax = 0.0;
     std::size_t active_voxels = 0;  ///< unknowns of the solve (voxels of the domain)
@@ -78,7 +79,7 @@ struct PreconditionerCheck {
 PreconditionerCheck checkPreconditioner(const Voxelization& vox, const FieldOptions& options, int samples = 4);
 
 /// Writes FIELD.vdb: grids `sdf` (level set) and `density` (v, fog volume), with metadata
-/// rho, vmax, side, voxel_size (on the file and on the density grid). Atomic.
+/// rho, vmax, side, voxel_size, unit (on the file and on the density grid). Atomic.
 void writeField(const std::string& path, const Field& field);
 
 /// Reads a file written by writeField; throws InputError naming the file and the problem.

@@ -59,7 +59,8 @@ Mesh extractLevel(const Field& field, double t, std::size_t* components = nullpt
 LevelSweep sweepLevels(const Field& field, const LevelOptions& options = {});
 
 /// Surface {value = iso} of any scalar grid, with inside = value > iso, faces outward.
-/// For a level set pass its negation's convention: use `insideBelow = true`.
-Mesh meshIsosurface(const openvdb::FloatGrid& grid, double iso, bool insideBelow = false);
+/// For a level set pass its negation's convention: use `insideBelow = true`. Vertices are in
+/// world units: unit × the grid's transform (Field::unit).
+Mesh meshIsosurface(const openvdb::FloatGrid& grid, double iso, bool insideBelow = false, double unit = 1.0);
 
 } // namespace topomatch

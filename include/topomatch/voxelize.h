@@ -1,7 +1,7 @@
 // topomatch/voxelize.h — mesh → sparse signed distance grid (the first pipeline stage).
 //
 // voxelize() turns a triangle mesh into an OpenVDB FloatGrid level set `sdf` (GRID_LEVEL_SET,
-// world units, negative inside): true distances over the whole interior, a narrow band of
+// world units unless the shape is tiny or huge (see `unit`), negative inside): true distances over the whole interior, a narrow band of
 // `exterior_band` voxels outside. Open meshes (scans, TOPKIDS) are closed first by capping every
 // boundary loop, so the inside is found by OpenVDB's flood fill without leaking through holes;
 // self-intersecting closed meshes give the union of their volumes. It also measures the
@@ -38,13 +38,22 @@ struct VoxelizeOptions {
 constexpr std::size_t kVoxelizeBytesPerVoxel = 80;
 
 struct Voxelization {
-    openvdb::FloatGrid::Ptr sdf;        ///< level set, interior filled with true distances
-    double voxel_size = 0.0;
+    /// Level set, interior filled with true distances. Its transform and values are in grid
+    /// units: world = unit × grid (unit is 1 unless the voxels are tiny or huge, see gridUnit).
+    openvdb::FloatGrid::Ptr sdf;
+    double unit = 1.0;                  ///< world units per grid unit, a power of two
+    double voxel_size = 0.0;            ///< world units
     std::size_t interior_voxels = 0;    ///< voxels with sdf < 0
-    double rho = 0.0;                   ///< maximal radius: -min(sdf)
+    double rho = 0.0;                   ///< maximal radius: -min(sdf) × unit, world units
     double mesh_volume = 0.0;           ///< |signed volume| of the (capped) mesh
     std::size_t capped_holes = 0;       ///< boundary loops closed before voxelizing
 };
+
+/// The grid unit for voxels of about this world size: 1 when it lies in [2^-8, 2^10], otherwise
+/// the power of two nearest to it, so that grid voxels are about 1 (OpenVDB cannot represent
+/// voxels below about 1.4e-5, and float fields want values near 1). voxelize() calls it with the
+/// given voxel size, or with extent / 128.
+double gridUnit(double voxelSize);
 
 /// Voxel size giving about `target` interior voxels for this mesh (throws InputError when the
 /// mesh encloses no volume).

@@ -57,6 +57,7 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
         fields.push_back({{"shape", r.sweep_names[k]},
                           {"from_cache", s.from_cache},
                           {"voxel_size", s.field.voxel_size},
+                          {"unit", s.field.unit},
                           {"active_voxels", s.field.active_voxels},
                           {"rho", s.field.rho},
                           {"vmax", s.field.vmax},
@@ -100,6 +101,7 @@ Json fieldReport(const Field& f, const Voxelization& vox) {
     Json j;
     j["side"] = sideName(f.side);
     j["voxel_size"] = f.voxel_size;
+    j["unit"] = f.unit;
     j["active_voxels"] = f.active_voxels;
     j["interior_voxels"] = vox.interior_voxels;
     j["rho"] = f.rho;
