@@ -17,6 +17,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 #include <unistd.h>
@@ -42,7 +43,6 @@ public:
     using EH = OpenMesh::EdgeHandle;
 
     Mesh mesh;
-    std::size_t face_records = 0; // faces as the file lists them (before fanning)
     std::size_t bad_index_faces = 0;
     std::size_t degenerate_faces = 0;
 
@@ -51,7 +51,6 @@ public:
     VH add_vertex() override { return push(Eigen::Vector3d::Zero()); }
     HH add_edge(VH, VH) override { return HH(); }
     FH add_face(const VHandles& idx) override {
-        ++face_records;
         const int n = int(mesh.vertices.size());
         for (const auto& h : idx)
             if (h.idx() < 0 || h.idx() >= n) {
@@ -134,101 +133,6 @@ bool looksBinary(const std::string& path) {
     for (std::streamsize i = 0; i < n; ++i)
         if (buf[i] == 0) return true;
     return false;
-}
-
-/// OpenMesh's PLY reader loops forever on a header without `end_header` (found by fuzzing), and
-/// its STL reader trusts a binary file's triangle count: both are checked here first.
-/// Returns the vertex and face counts the PLY header declares (-1 where it has no such element).
-std::pair<long long, long long> checkPlyHeader(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    const auto size = (long long)fs::file_size(path);
-    std::string line;
-    const auto next = [&]() {
-        if (!std::getline(in, line)) return false;
-        if (!line.empty() && line.back() == '\r') line.pop_back();
-        return true;
-    };
-    if (!next() || line != "ply") throw InputError(path + ": not a PLY file (no 'ply' line first)");
-    bool format = false, ascii = false, vertexList = false, faceList = false;
-    int vertexProperties = 0, faceProperties = 0;
-    std::vector<std::pair<std::string, long long>> elements; // name, count, in order
-    for (int count = 0;; ++count) {
-        if (count > 10000 || !next()) throw InputError(path + ": PLY header has no end_header line");
-        for (unsigned char c : line)
-            if ((c < 0x20 && c != '\t') || c > 0x7e)
-                throw InputError(path + ": PLY header line " + std::to_string(count + 2) + " holds non-text bytes");
-        std::istringstream ls(line);
-        std::vector<std::string> w;
-        for (std::string t; ls >> t;) w.push_back(t);
-        if (w.empty()) continue;
-        const auto bad = [&] {
-            return InputError(path + ": PLY header line '" + line.substr(0, 60) + "' is not understood");
-        };
-        static const std::set<std::string> types = {"char", "uchar", "short", "ushort", "int", "uint", "float",
-                                                    "double", "int8", "uint8", "int16", "uint16", "int32",
-                                                    "uint32", "float32", "float64"};
-        if (w[0] == "end_header" && w.size() == 1) break;
-        if (w[0] == "format") {
-            if (w.size() != 3 || w[2] != "1.0") throw bad();
-            if (w[1] != "ascii" && w[1] != "binary_little_endian" && w[1] != "binary_big_endian")
-                throw InputError(path + ": PLY format '" + w[1] + "' is not ascii or binary");
-            format = true;
-            ascii = w[1] == "ascii";
-        } else if (w[0] == "element") {
-            if (w.size() != 3 || w[2].find_first_not_of("0123456789") != std::string::npos || w[2].size() > 18)
-                throw bad();
-            const long long n = std::stoll(w[2]);
-            if (n > size) throw InputError(path + ": PLY header declares " + w[2] + " " + w[1] +
-                                           " elements, more than the file's " + std::to_string(size) + " bytes hold");
-            elements.emplace_back(w[1], n);
-        } else if (w[0] == "property") {
-            if (elements.empty()) throw InputError(path + ": PLY property before any element line");
-            const bool scalar = w.size() == 3 && types.count(w[1]);
-            const bool list = w.size() == 5 && w[1] == "list" && types.count(w[2]) && types.count(w[3]);
-            if (!scalar && !list) throw bad();
-            if (elements.back().first == "vertex") ++vertexProperties, vertexList = vertexList || list;
-            if (elements.back().first == "face") ++faceProperties, faceList = faceList || list;
-        } else if (w[0] != "comment" && w[0] != "obj_info") {
-            throw bad();
-        }
-    }
-    if (!format) throw InputError(path + ": PLY header has no format line");
-    if (std::none_of(elements.begin(), elements.end(), [](const auto& e) { return e.first == "vertex"; }))
-        throw InputError(path + ": PLY header has no vertex element");
-    // ASCII vertex-then-face files are checked token by token, as OpenMesh reads them (by
-    // whitespace, not by line): every vertex property a number, every face a count of at most
-    // 10000 followed by that many vertex indices. OpenMesh reserves a face's count before it
-    // reads the indices (fuzzing: 388888820 on one line took 1.6 GB; vertical tabs where a
-    // vertex line should be, 16.8 GB).
-    if (ascii && elements.size() == 2 && elements[0].first == "vertex" && elements[1].first == "face" &&
-        !vertexList && faceProperties == 1 && faceList) {
-        std::string t;
-        const auto number = [&](const char* what, long long k, double* value) {
-            if (!(in >> t)) throw InputError(path + ": truncated: the PLY data ends in " + what + " " + std::to_string(k));
-            char* end = nullptr;
-            const double x = std::strtod(t.c_str(), &end);
-            if (end == t.c_str() || *end != '\0')
-                throw InputError(path + ": PLY " + what + " " + std::to_string(k) + ": '" + t.substr(0, 20) +
-                                 "' is not a number");
-            if (value) *value = x;
-        };
-        for (long long v = 0; v < elements[0].second; ++v)
-            for (int k = 0; k < vertexProperties; ++k) number("vertex", v, nullptr);
-        for (long long f = 0; f < elements[1].second; ++f) {
-            double n = 0.0;
-            number("face", f, &n);
-            if (n != std::floor(n) || n < 0 || n > 10000)
-                throw InputError(path + ": PLY face " + std::to_string(f) + " announces " + t.substr(0, 20) +
-                                 " vertex indices");
-            for (long long k = 0; k < (long long)n; ++k) number("face", f, nullptr);
-        }
-    }
-    long long nv = -1, nf = -1;
-    for (const auto& [name, n] : elements) {
-        if (name == "vertex") nv = n;
-        if (name == "face") nf = n;
-    }
-    return {nv, nf};
 }
 
 void checkStl(const std::string& path) {
@@ -343,6 +247,274 @@ void addPolygon(Mesh& m, const std::vector<long long>& idx, TextCursor& cur) {
     }
 }
 
+bool nativeLittleEndian() {
+    const std::uint16_t one = 1;
+    unsigned char first;
+    std::memcpy(&first, &one, 1);
+    return first == 1;
+}
+
+/// A PLY scalar type: its size in bytes and how to read it.
+struct PlyType {
+    int size = 0;
+    enum Kind { Signed, Unsigned, Float } kind = Signed;
+};
+
+bool plyType(const std::string& name, PlyType& t) {
+    static const std::map<std::string, PlyType> types = {
+        {"char", {1, PlyType::Signed}},    {"int8", {1, PlyType::Signed}},    {"uchar", {1, PlyType::Unsigned}},
+        {"uint8", {1, PlyType::Unsigned}}, {"short", {2, PlyType::Signed}},   {"int16", {2, PlyType::Signed}},
+        {"ushort", {2, PlyType::Unsigned}}, {"uint16", {2, PlyType::Unsigned}}, {"int", {4, PlyType::Signed}},
+        {"int32", {4, PlyType::Signed}},   {"uint", {4, PlyType::Unsigned}},  {"uint32", {4, PlyType::Unsigned}},
+        {"float", {4, PlyType::Float}},    {"float32", {4, PlyType::Float}},  {"double", {8, PlyType::Float}},
+        {"float64", {8, PlyType::Float}}};
+    const auto it = types.find(name);
+    if (it == types.end()) return false;
+    t = it->second;
+    return true;
+}
+
+struct PlyProperty {
+    std::string name;
+    PlyType type;           ///< of the value, or of each list item
+    bool list = false;
+    PlyType count;          ///< of a list's length
+};
+
+struct PlyElement {
+    std::string name;
+    long long count = 0;
+    std::vector<PlyProperty> properties;
+};
+
+struct PlyHeader {
+    enum Format { Ascii, LittleEndian, BigEndian } format = Ascii;
+    std::vector<PlyElement> elements;
+    std::size_t data = 0; ///< offset of the first byte after end_header's line
+};
+
+/// The header, checked line by line: text only, known keywords and types, format 1.0, element
+/// counts no larger than the file, end_header within 10000 lines (OpenMesh's reader, used
+/// before, looped forever without one, found by fuzzing).
+PlyHeader parsePlyHeader(const std::string& path, const std::string& bytes) {
+    std::size_t at = 0;
+    std::string line;
+    const auto next = [&]() {
+        if (at >= bytes.size()) return false;
+        const std::size_t e = bytes.find('\n', at);
+        const std::size_t stop = e == std::string::npos ? bytes.size() : e;
+        line.assign(bytes, at, stop - at);
+        at = e == std::string::npos ? bytes.size() : e + 1;
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        return true;
+    };
+    if (!next() || line != "ply") throw InputError(path + ": not a PLY file (no 'ply' line first)");
+    PlyHeader h;
+    bool format = false;
+    for (int count = 0;; ++count) {
+        if (count > 10000 || !next()) throw InputError(path + ": PLY header has no end_header line");
+        for (unsigned char c : line)
+            if ((c < 0x20 && c != '\t') || c > 0x7e)
+                throw InputError(path + ": PLY header line " + std::to_string(count + 2) + " holds non-text bytes");
+        std::istringstream ls(line);
+        std::vector<std::string> w;
+        for (std::string t; ls >> t;) w.push_back(t);
+        if (w.empty()) continue;
+        const auto bad = [&] {
+            return InputError(path + ": PLY header line '" + line.substr(0, 60) + "' is not understood");
+        };
+        if (w[0] == "end_header" && w.size() == 1) break;
+        if (w[0] == "format") {
+            if (w.size() != 3 || w[2] != "1.0") throw bad();
+            if (w[1] == "ascii") h.format = PlyHeader::Ascii;
+            else if (w[1] == "binary_little_endian") h.format = PlyHeader::LittleEndian;
+            else if (w[1] == "binary_big_endian") h.format = PlyHeader::BigEndian;
+            else throw InputError(path + ": PLY format '" + w[1] + "' is not ascii or binary");
+            format = true;
+        } else if (w[0] == "element") {
+            if (w.size() != 3 || w[2].find_first_not_of("0123456789") != std::string::npos || w[2].size() > 18)
+                throw bad();
+            const long long n = std::stoll(w[2]);
+            if (n > (long long)bytes.size())
+                throw InputError(path + ": PLY header declares " + w[2] + " " + w[1] +
+                                 " elements, more than the file's " + std::to_string(bytes.size()) + " bytes hold");
+            h.elements.push_back({w[1], n, {}});
+        } else if (w[0] == "property") {
+            if (h.elements.empty()) throw InputError(path + ": PLY property before any element line");
+            PlyProperty p;
+            if (w.size() == 3 && plyType(w[1], p.type)) {
+                p.name = w[2];
+            } else if (w.size() == 5 && w[1] == "list" && plyType(w[2], p.count) && plyType(w[3], p.type) &&
+                       p.count.kind != PlyType::Float) {
+                p.list = true;
+                p.name = w[4];
+            } else {
+                throw bad();
+            }
+            h.elements.back().properties.push_back(p);
+        } else if (w[0] != "comment" && w[0] != "obj_info") {
+            throw bad();
+        }
+    }
+    if (!format) throw InputError(path + ": PLY header has no format line");
+    h.data = at;
+    return h;
+}
+
+/// Reads the body of a PLY file: every element row by row (ASCII tokens separated by any
+/// whitespace, or packed binary of either byte order), keeping vertex x, y, z as doubles and the
+/// faces' vertex_indices (or vertex_index) lists. Counts are checked against what the file can
+/// still hold before anything is reserved for them.
+Mesh readPly(const std::string& path) {
+    const std::string bytes = slurp(path);
+    const PlyHeader h = parsePlyHeader(path, bytes);
+    int vertexElement = -1, faceElement = -1;
+    for (std::size_t e = 0; e < h.elements.size(); ++e) {
+        if (h.elements[e].name == "vertex" && vertexElement < 0) vertexElement = int(e);
+        if (h.elements[e].name == "face" && faceElement < 0) faceElement = int(e);
+    }
+    if (vertexElement < 0) throw InputError(path + ": PLY header has no vertex element");
+    int axis[3] = {-1, -1, -1};
+    {
+        const auto& props = h.elements[std::size_t(vertexElement)].properties;
+        for (std::size_t k = 0; k < props.size(); ++k)
+            for (int a = 0; a < 3; ++a)
+                if (!props[k].list && props[k].name == std::string(1, char('x' + a))) axis[a] = int(k);
+        if (axis[0] < 0 || axis[1] < 0 || axis[2] < 0)
+            throw InputError(path + ": PLY vertex element has no x, y and z properties");
+    }
+    int indexList = -1;
+    if (faceElement >= 0) {
+        const auto& props = h.elements[std::size_t(faceElement)].properties;
+        for (std::size_t k = 0; k < props.size(); ++k)
+            if (props[k].list && (props[k].name == "vertex_indices" || props[k].name == "vertex_index"))
+                indexList = int(k);
+        if (indexList < 0) throw InputError(path + ": PLY face element has no vertex_indices list");
+    }
+
+    std::size_t at = h.data;
+    const std::string& b = bytes;
+    std::string where; // "vertex 12", for messages
+    const auto truncated = [&]() {
+        return InputError(path + ": truncated: the PLY data ends in " + where);
+    };
+    // One value of type t, as a double (integers up to 2^53 exactly).
+    const auto value = [&](const PlyType& t) -> double {
+        if (h.format == PlyHeader::Ascii) {
+            while (at < b.size() && std::isspace((unsigned char)b[at])) ++at;
+            const std::size_t start = at;
+            while (at < b.size() && !std::isspace((unsigned char)b[at])) ++at;
+            if (start == at) throw truncated();
+            const std::string tok(b, start, at - start);
+            char* end = nullptr;
+            const double x = std::strtod(tok.c_str(), &end);
+            if (end != tok.c_str() + tok.size())
+                throw InputError(path + ": PLY " + where + ": '" + tok.substr(0, 20) + "' is not a number");
+            return x;
+        }
+        if (b.size() - at < std::size_t(t.size)) throw truncated();
+        unsigned char raw[8];
+        std::memcpy(raw, b.data() + at, std::size_t(t.size));
+        at += std::size_t(t.size);
+        const bool little = h.format == PlyHeader::LittleEndian;
+        if (little != nativeLittleEndian()) std::reverse(raw, raw + t.size);
+        switch (t.kind) {
+        case PlyType::Float:
+            if (t.size == 4) {
+                float f;
+                std::memcpy(&f, raw, 4);
+                return f;
+            } else {
+                double d;
+                std::memcpy(&d, raw, 8);
+                return d;
+            }
+        case PlyType::Signed: {
+            std::int64_t v = 0;
+            switch (t.size) {
+            case 1: { std::int8_t x; std::memcpy(&x, raw, 1); v = x; break; }
+            case 2: { std::int16_t x; std::memcpy(&x, raw, 2); v = x; break; }
+            default: { std::int32_t x; std::memcpy(&x, raw, 4); v = x; break; }
+            }
+            return double(v);
+        }
+        case PlyType::Unsigned: {
+            std::uint64_t v = 0;
+            switch (t.size) {
+            case 1: { std::uint8_t x; std::memcpy(&x, raw, 1); v = x; break; }
+            case 2: { std::uint16_t x; std::memcpy(&x, raw, 2); v = x; break; }
+            default: { std::uint32_t x; std::memcpy(&x, raw, 4); v = x; break; }
+            }
+            return double(v);
+        }
+        }
+        return 0.0;
+    };
+    // A list's length: a whole number the rest of the file can hold.
+    const auto length = [&](const PlyProperty& p) -> long long {
+        const double n = value(p.count);
+        const std::size_t least = h.format == PlyHeader::Ascii ? 2 : std::size_t(p.type.size); // "0 " per ASCII item
+        if (!(n >= 0.0) || n != std::floor(n) || n > double(b.size() - at) / double(least) + 1.0)
+            throw InputError(path + ": PLY " + where + " announces a list of " + std::to_string(n) +
+                             " items, more than the file holds");
+        return (long long)n;
+    };
+
+    Mesh m;
+    std::vector<long long> polygon;
+    std::vector<std::vector<long long>> polygons; // checked once every vertex is known
+    for (std::size_t e = 0; e < h.elements.size(); ++e) {
+        const PlyElement& el = h.elements[e];
+        const bool isVertex = int(e) == vertexElement, isFace = int(e) == faceElement;
+        if (isVertex) m.vertices.reserve(std::size_t(el.count));
+        if (isFace) polygons.reserve(std::size_t(el.count));
+        for (long long r = 0; r < el.count; ++r) {
+            where = el.name + " " + std::to_string(r);
+            Eigen::Vector3d p = Eigen::Vector3d::Zero();
+            for (std::size_t k = 0; k < el.properties.size(); ++k) {
+                const PlyProperty& prop = el.properties[k];
+                if (!prop.list) {
+                    const double x = value(prop.type);
+                    if (isVertex)
+                        for (int a = 0; a < 3; ++a)
+                            if (axis[a] == int(k)) p[a] = x;
+                    continue;
+                }
+                const long long n = length(prop);
+                const bool keep = isFace && int(k) == indexList;
+                if (keep) polygon.resize(std::size_t(n));
+                for (long long i = 0; i < n; ++i) {
+                    const double x = value(prop.type);
+                    if (keep) {
+                        if (x != std::floor(x) || std::abs(x) > 9e15)
+                            throw InputError(path + ": PLY " + where + ": vertex index " + std::to_string(x) +
+                                             " is not a whole number");
+                        polygon[std::size_t(i)] = (long long)x;
+                    }
+                }
+                if (keep) polygons.push_back(polygon);
+            }
+            if (isVertex) m.vertices.push_back(p);
+        }
+    }
+    const long long nv = (long long)m.vertices.size();
+    for (std::size_t f = 0; f < polygons.size(); ++f) {
+        const auto& idx = polygons[f];
+        if (idx.size() < 3)
+            throw InputError(path + ": PLY face " + std::to_string(f) + " has " + std::to_string(idx.size()) +
+                             " vertices");
+        for (long long i : idx)
+            if (i < 0 || i >= nv)
+                throw InputError(path + ": PLY face " + std::to_string(f) + " refers to vertex " + std::to_string(i) +
+                                 " but there are " + std::to_string(nv));
+        for (std::size_t k = 1; k + 1 < idx.size(); ++k) {
+            const std::array<int, 3> t{int(idx[0]), int(idx[k]), int(idx[k + 1])};
+            if (t[0] != t[1] && t[1] != t[2] && t[0] != t[2]) m.faces.push_back(t);
+        }
+    }
+    return m;
+}
+
 Mesh readOff(const std::string& path) {
     const std::string text = slurp(path);
     TextCursor cur(path, text);
@@ -434,17 +606,14 @@ Mesh readMesh(const std::string& path) {
     if ((ext == ".off" || ext == ".obj") && looksBinary(path))
         throw InputError(path + ": not a text " + ext.substr(1) + " file (binary bytes found)");
 
-    Mesh text;
-    if (ext == ".off" || ext == ".obj") {
-        // Our own strict readers for the text formats: OpenMesh's leave values uninitialised after
-        // a failed number (the same malformed file read twice gave different meshes).
-        text = ext == ".off" ? readOff(path) : readObj(path);
-        return checked(path, std::move(text));
-    }
+    // Our own strict readers for OFF, OBJ and PLY: OpenMesh's leave values uninitialised after a
+    // failed number (the same malformed file read twice gave different meshes), read PLY
+    // doubles as floats, and its PLY reader hung or crashed on damaged files (fuzzing).
+    if (ext == ".off") return checked(path, readOff(path));
+    if (ext == ".obj") return checked(path, readObj(path));
+    if (ext == ".ply") return checked(path, readPly(path));
 
-    // Counts only a PLY header declares (an STL has none to compare against).
-    const auto [declaredV, declaredF] = ext == ".ply" ? checkPlyHeader(path) : std::pair<long long, long long>{-1, -1};
-    if (ext == ".stl") checkStl(path);
+    checkStl(path);
     SoupImporter importer;
     OpenMesh::IO::Options opt;
     bool ok = false;
@@ -458,12 +627,6 @@ Mesh readMesh(const std::string& path) {
     }
     Mesh& m = importer.mesh;
     if (!ok) throw InputError(path + ": cannot be parsed as " + ext.substr(1) + " (truncated or malformed)");
-    if ((declaredV >= 0 && declaredV != (long long)m.vertices.size()) ||
-        (declaredF >= 0 && declaredF != (long long)importer.face_records))
-        throw InputError(path + ": header declares " + std::to_string(declaredV) + " vertices and " +
-                         std::to_string(declaredF) + " faces but " + std::to_string(m.vertices.size()) + " and " +
-                         std::to_string(importer.face_records) +
-                         " could be read (truncated file or malformed line)");
     if (importer.bad_index_faces)
         throw InputError(path + ": " + std::to_string(importer.bad_index_faces) +
                          " face(s) refer to vertices that do not exist");
@@ -545,6 +708,16 @@ void writeTextFile(const std::string& path, const std::string& text) {
     });
 }
 
+bool needsDoublePrecision(const Mesh& mesh) {
+    if (mesh.vertices.empty()) return false;
+    const auto [lo, hi] = bounds(mesh);
+    const double extent = (hi - lo).maxCoeff();
+    const double reach = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
+    // Floats keep 24 bits: a shape 1000 times farther from the origin than its size keeps
+    // 1/16000 of it; beyond that, or outside float's range, write doubles.
+    return reach > 1e3 * extent || reach > 1e37 || (extent > 0.0 && extent < 1e-30);
+}
+
 void writeMesh(const std::string& path, const Mesh& mesh,
                const std::vector<std::array<std::uint8_t, 3>>& colors,
                const std::vector<std::array<int, 2>>& segments) {
@@ -558,9 +731,10 @@ void writeMesh(const std::string& path, const Mesh& mesh,
     for (const auto& e : segments)
         if (e[0] < 0 || e[1] < 0 || std::size_t(e[0]) >= mesh.vertices.size() || std::size_t(e[1]) >= mesh.vertices.size())
             throw std::invalid_argument("writeMesh: segment vertex out of range");
+    const bool wide = needsDoublePrecision(mesh);
     writeAtomically(path, [&](const std::string& tmp) {
         std::ofstream out(tmp, std::ios::binary);
-        out.precision(9);
+        out.precision(wide ? 17 : 9);
         if (ext == ".obj") {
             out << "# topomatch\n";
             for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
@@ -584,15 +758,22 @@ void writeMesh(const std::string& path, const Mesh& mesh,
         } else {
             out << "ply\nformat binary_little_endian 1.0\ncomment topomatch\n"
                 << "element vertex " << mesh.vertices.size() << "\n"
-                << "property float x\nproperty float y\nproperty float z\n";
+                << (wide ? "property double x\nproperty double y\nproperty double z\n"
+                         : "property float x\nproperty float y\nproperty float z\n");
             if (withColor) out << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
             out << "element face " << mesh.faces.size() << "\nproperty list uchar int vertex_indices\n";
             if (!segments.empty())
                 out << "element edge " << segments.size() << "\nproperty int vertex1\nproperty int vertex2\n";
             out << "end_header\n";
             for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
-                const float xyz[3] = {float(mesh.vertices[i].x()), float(mesh.vertices[i].y()), float(mesh.vertices[i].z())};
-                out.write(reinterpret_cast<const char*>(xyz), sizeof xyz);
+                const Eigen::Vector3d& p = mesh.vertices[i];
+                if (wide) {
+                    const double xyz[3] = {p.x(), p.y(), p.z()};
+                    out.write(reinterpret_cast<const char*>(xyz), sizeof xyz);
+                } else {
+                    const float xyz[3] = {float(p.x()), float(p.y()), float(p.z())};
+                    out.write(reinterpret_cast<const char*>(xyz), sizeof xyz);
+                }
                 if (withColor) out.write(reinterpret_cast<const char*>(colors[i].data()), 3);
             }
             for (const auto& t : mesh.faces) {

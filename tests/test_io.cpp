@@ -8,6 +8,8 @@
 
 #include <cmath>
 #include <csignal>
+#include <cstring>
+#include <algorithm>
 
 using namespace topomatch;
 using testutil::TempDir;
@@ -37,6 +39,96 @@ TEST_CASE("OBJ, PLY and OFF round trips keep vertices, order and faces") {
         CHECK(maxDistance(r, m) < 1e-6);
         CHECK(r.faces == m.faces);
     }
+}
+
+TEST_CASE("a shape far from the origin or of extreme size keeps its precision in every format") {
+    TempDir dir;
+    const Mesh m = makeTorus(1.0, 0.3, 24, 12);
+    CHECK_FALSE(needsDoublePrecision(m));
+    struct Frame {
+        double scale, shift;
+    };
+    for (const Frame f : {Frame{1.0, 1e9}, Frame{1e-35, 0.0}, Frame{1e38, 0.0}}) {
+        Mesh moved = m;
+        for (auto& p : moved.vertices) p = p * f.scale + Eigen::Vector3d::Constant(f.shift);
+        CHECK(needsDoublePrecision(moved));
+        for (const char* ext : {"obj", "ply", "off"}) {
+            const std::string format = ext;
+            CAPTURE(format);
+            CAPTURE(f.scale);
+            const std::string p = dir / (std::string("far.") + ext);
+            writeMesh(p, moved);
+            const Mesh r = readMesh(p);
+            REQUIRE(r.vertices.size() == m.vertices.size());
+            // Within 1e-12 of the torus's size: floats would be 64 units off at 1e9.
+            CHECK(maxDistance(r, moved) < 1e-12 * f.scale * std::max(1.0, f.shift));
+        }
+    }
+}
+
+TEST_CASE("PLY bodies: both byte orders, any scalar types, extra properties and elements") {
+    TempDir dir;
+    // Big-endian: double x, float y, short z, a normal we skip; faces with a uchar count and
+    // ushort indices after a flag; an extra element between vertices and faces.
+    const auto be = [](auto v) {
+        std::string bytes(sizeof v, '\0');
+        std::memcpy(bytes.data(), &v, sizeof v);
+        std::reverse(bytes.begin(), bytes.end()); // this machine is little-endian (checked below)
+        return bytes;
+    };
+    const std::uint16_t one = 1;
+    REQUIRE(*reinterpret_cast<const unsigned char*>(&one) == 1);
+    std::string text = "ply\r\nformat binary_big_endian 1.0\r\ncomment made by hand\r\nelement vertex 4\r\n"
+                       "property double x\r\nproperty float y\r\nproperty short z\r\nproperty float nx\r\n"
+                       "element note 2\r\nproperty list uint char text\r\n"
+                       "element face 2\r\nproperty uchar flag\r\nproperty list uchar ushort vertex_indices\r\n"
+                       "end_header\r\n";
+    const double x[4] = {1e9 + 0.25, 1e9 + 1.5, 1e9, 1e9};
+    const float y[4] = {0.f, 0.f, 1.f, 0.f};
+    const std::int16_t z[4] = {0, 0, 0, -3};
+    for (int i = 0; i < 4; ++i) text += be(x[i]) + be(y[i]) + be(z[i]) + be(0.5f);
+    text += be(std::uint32_t(2)) + "hi" + be(std::uint32_t(0));
+    text += std::string(1, '\x07') + std::string(1, '\x03') + be(std::uint16_t(0)) + be(std::uint16_t(1)) + be(std::uint16_t(2));
+    text += std::string(1, '\x00') + std::string(1, '\x03') + be(std::uint16_t(0)) + be(std::uint16_t(2)) + be(std::uint16_t(3));
+    writeRaw(dir / "be.ply", text);
+    const Mesh m = readMesh(dir / "be.ply");
+    REQUIRE(m.vertices.size() == 4);
+    CHECK(m.vertices[0].x() == 1e9 + 0.25); // a double stays a double
+    CHECK(m.vertices[1].x() == 1e9 + 1.5);
+    CHECK(m.vertices[3].z() == -3.0);
+    CHECK(m.faces == std::vector<std::array<int, 3>>{{0, 1, 2}, {0, 2, 3}});
+
+    // The same header read as ASCII, faces first, with tabs and blank lines between tokens.
+    writeRaw(dir / "a.ply", "ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_index\n"
+                            "element vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n"
+                            "3 0 1\t2\n\n0 0 0\n1 0 0 0 1\n0\n");
+    CHECK(readMesh(dir / "a.ply").faces.size() == 1);
+
+    // Lists longer than the file, indices that are not vertices, missing coordinates.
+    const std::string head = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+                             "property float y\nproperty float z\nelement face 1\n"
+                             "property list int int vertex_indices\nend_header\n";
+    std::string verts(36, '\0');
+    const auto le = [](std::int32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+    const auto refused = [&](const char* name, const std::string& body, const std::string& says) {
+        writeRaw(dir / name, body);
+        try {
+            readMesh(dir / name);
+            FAIL("read " << name);
+        } catch (const InputError& e) {
+            CHECK_MESSAGE(std::string(e.what()).find(says) != std::string::npos, e.what());
+        }
+    };
+    refused("long.ply", head + verts + le(2000000000) + le(0), "more than the file holds");
+    refused("neg.ply", head + verts + le(-1) + le(0), "more than the file holds");
+    refused("index.ply", head + verts + le(3) + le(0) + le(1) + le(9), "refers to vertex 9 but there are 3");
+    refused("short.ply", head + verts + le(3) + le(0) + le(1), "truncated: the PLY data ends in face 0");
+    refused("noz.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n",
+            "no x, y and z");
+    refused("frac.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                        "property float z\nelement face 1\nproperty list uchar float vertex_indices\nend_header\n"
+                        "0 0 0\n1 0 0\n0 1 0\n3 0 1 1.5\n",
+            "not a whole number");
 }
 
 TEST_CASE("coloured PLY and OFF are readable") {
@@ -181,7 +273,7 @@ TEST_CASE("inputs the mesh fuzzer found are refused with an InputError, not a ha
     CHECK(seen >= 2);
 }
 
-TEST_CASE("PLY headers and STL sizes are checked before OpenMesh reads them") {
+TEST_CASE("PLY headers and STL sizes are checked before the body is read") {
     testutil::TempDir dir;
     const std::string head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                              "property float z\nelement face 1\nproperty list uchar int vertex_indices\n";

@@ -33,10 +33,15 @@ Mesh readMesh(const std::string& path);
 
 /// Writes OBJ, PLY (binary) or OFF by extension; colours (one RGB per vertex) go to PLY/OFF
 /// (and to OBJ as the common "v x y z r g b" extension); line segments between vertices go
-/// to PLY as an `edge` element and to OBJ as `l` lines (OFF has none: refused).
+/// to PLY as an `edge` element and to OBJ as `l` lines (OFF has none: refused). Coordinates
+/// are floats (9 digits in text) unless needsDoublePrecision(), then doubles (17 digits).
 void writeMesh(const std::string& path, const Mesh& mesh,
                const std::vector<std::array<std::uint8_t, 3>>& colors = {},
                const std::vector<std::array<int, 2>>& segments = {});
+
+/// True when float coordinates would lose the shape: it lies more than 1000 times its size from
+/// the origin, or outside float's range.
+bool needsDoublePrecision(const Mesh& mesh);
 
 /// Writes a file atomically: `fill` writes into the temporary path given to it; on success the
 /// temporary is renamed to `path`, on any exception it is removed and the exception rethrown.
