@@ -515,20 +515,24 @@ Match matchMeshes(const Mesh& source, const Mesh& target, const MatchOptions& op
     const Piece ps = mainPiece(source), pt = mainPiece(target);
     if (ps.whole && pt.whole) return matchConnected(source, target, options);
     // Match the largest pieces; vertices elsewhere take the image of the nearest matched one.
-    check(ps.mesh, "source");
-    check(pt.mesh, "target");
-    Match m = matchConnected(ps.mesh, pt.mesh, options);
-    for (int& v : m.source_samples) v = ps.original[std::size_t(v)];
-    for (int& v : m.target_samples) v = pt.original[std::size_t(v)];
+    const Mesh& ms = ps.whole ? source : ps.mesh;
+    const Mesh& mt = pt.whole ? target : pt.mesh;
+    check(ms, "source");
+    check(mt, "target");
+    const auto sourceIndex = [&](int v) { return ps.whole ? v : ps.original[std::size_t(v)]; };
+    const auto targetIndex = [&](int v) { return pt.whole ? v : pt.original[std::size_t(v)]; };
+    Match m = matchConnected(ms, mt, options);
+    for (int& v : m.source_samples) v = sourceIndex(v);
+    for (int& v : m.target_samples) v = targetIndex(v);
+    for (int& v : m.anchor_images) v = targetIndex(v);
     std::vector<int> dense(source.vertices.size(), -1);
-    for (std::size_t k = 0; k < ps.original.size(); ++k)
-        dense[std::size_t(ps.original[k])] = pt.original[std::size_t(m.dense[k])];
+    for (std::size_t k = 0; k < ms.vertices.size(); ++k) dense[std::size_t(sourceIndex(int(k)))] = targetIndex(m.dense[k]);
     std::vector<int> others;
     for (std::size_t v = 0; v < source.vertices.size(); ++v)
         if (dense[v] < 0) others.push_back(int(v));
-    const std::vector<int> nearest = closestVertices(source, others, ps.mesh);
+    const std::vector<int> nearest = closestVertices(source, others, ms);
     for (std::size_t k = 0; k < others.size(); ++k)
-        dense[std::size_t(others[k])] = dense[std::size_t(ps.original[std::size_t(nearest[k])])];
+        dense[std::size_t(others[k])] = dense[std::size_t(sourceIndex(nearest[std::size_t(k)]))];
     m.dense = std::move(dense);
     return m;
 }

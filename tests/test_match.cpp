@@ -102,3 +102,30 @@ TEST_CASE("the matcher rejects meshes it cannot sample") {
     tiny.faces = {{0, 1, 2}};
     CHECK_THROWS_AS(matchMeshes(tiny, makeSphere(1.0, 2)), std::invalid_argument);
 }
+
+TEST_CASE("several components: the largest are matched, the rest follow their nearest matched vertex") {
+    const Mesh body = figure();
+    // body plus a small ball beside it: two components; the other side stays in one piece.
+    Mesh two = body;
+    const Mesh ball = makeSphere(0.1, 2);
+    const int base = int(two.vertices.size());
+    for (const auto& p : ball.vertices) two.vertices.push_back(p + Eigen::Vector3d(0.8, 0, 1.0));
+    for (const auto& t : ball.faces) two.faces.push_back({t[0] + base, t[1] + base, t[2] + base});
+    MatchOptions o;
+    o.samples = 60;
+    const Match whole = matchMeshes(body, body, o);
+    for (bool twoFirst : {true, false}) {
+        CAPTURE(twoFirst);
+        // Before, a whole mesh beside a split one was refused as "too few vertices".
+        const Match m = twoFirst ? matchMeshes(two, body, o) : matchMeshes(body, two, o);
+        CHECK(m.d_iso == doctest::Approx(whole.d_iso));
+        REQUIRE(m.dense.size() == (twoFirst ? two : body).vertices.size());
+        std::size_t exact = 0;
+        for (int v = 0; v < base; ++v) exact += m.dense[std::size_t(v)] == whole.dense[std::size_t(v)];
+        CHECK(exact == std::size_t(base)); // the ball changes nothing on the body
+        for (int t : m.target_samples) CHECK(t < base);
+        if (twoFirst) // the ball's vertices take images near the body's point nearest to them
+            for (std::size_t v = std::size_t(base); v < two.vertices.size(); ++v)
+                CHECK((body.vertices[std::size_t(m.dense[v])] - Eigen::Vector3d(0.8, 0, 1.0)).norm() < 0.8);
+    }
+}

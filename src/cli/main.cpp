@@ -134,6 +134,11 @@ int runMatch(const MatchArgs& a, const Common& c) {
     p.end(std::to_string(source.vertices.size()) + " and " + std::to_string(target.vertices.size()) + " vertices");
     for (const auto& [mesh, file] : {std::pair{&source, &a.source}, std::pair{&target, &a.target}})
         if (mesh->vertices.size() < 4 || mesh->faces.empty()) throw InputError(*file + ": too few vertices to match");
+    for (const auto& [mesh, file] : {std::pair{&source, &a.source}, std::pair{&target, &a.target}})
+        if (const std::size_t n = analyzeTopology(*mesh).components; n > 1)
+            p.message(*file + " has " + std::to_string(n) +
+                      " components: the largest surface is matched, and the other vertices take the image of "
+                      "the nearest matched vertex");
 
     MethodOptions o = methodOptions(a);
     bool first = true;
