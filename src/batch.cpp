@@ -147,6 +147,8 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
         const Mesh source = readMesh(p.source), target = readMesh(p.target);
         MethodOptions mo = o.method;
         mo.on_stage = nullptr;
+        // Up to `jobs` pairs solve fields at once: each gets its share of the memory limit.
+        if (o.jobs > 1) mo.max_memory /= std::size_t(o.jobs);
         const MethodResult r = matchShapes(source, target, mo, &cache);
         rec.side = r.side;
         rec.side_reason = r.side_reason;

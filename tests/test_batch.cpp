@@ -148,3 +148,27 @@ TEST_CASE("a pair that fails is recorded and the others go on") {
     CHECK_FALSE(fs::exists(dir / "out/broken-free.txt"));
     CHECK_THROWS_AS(runBatch(readPairs(dir / "pairs2.tsv"), smallBatch(dir / "nowhere", 1)), InputError);
 }
+
+TEST_CASE("pairs running at once share the memory limit") {
+    testutil::TempDir dir;
+    writeList(dir);
+    std::ofstream(dir / "one.tsv") << "glued.off free.off\n";
+    // The two inner fields of 40000 voxels need about 40000 × 150 B = 6 MB each (field.h):
+    // allowed with 8 MB for one pair at a time, refused with 4 MB each for two.
+    for (int jobs : {1, 2}) {
+        CAPTURE(jobs);
+        const std::string out = dir / ("out" + std::to_string(jobs));
+        fs::create_directory(out);
+        BatchOptions o = smallBatch(out, jobs);
+        o.method.side = SideMode::Inner;
+        o.method.max_memory = 8000000;
+        const BatchSummary s = runBatch(readPairs(dir / "one.tsv"), o);
+        REQUIRE(s.pairs.size() == 1);
+        if (jobs == 1) {
+            CHECK(s.pairs[0].status == "ok");
+        } else {
+            CHECK(s.pairs[0].status == "error");
+            CHECK(s.pairs[0].message.find("allowed") != std::string::npos);
+        }
+    }
+}

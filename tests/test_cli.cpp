@@ -197,6 +197,58 @@ TEST_CASE("match gives the same maps with one thread and with all") {
     }
 }
 
+TEST_CASE("the whole method gives byte-identical maps, pictures and reports (timings aside) with 1 and 2 threads") {
+    TempDir dir;
+    const std::string glued = kData + "/figure_glued.off", free = kData + "/figure_free.off";
+    nlohmann::json reports[2];
+    for (int t = 1; t <= 2; ++t) {
+        const std::string sub = dir / ("t" + std::to_string(t));
+        std::filesystem::create_directories(sub + "/pics");
+        const auto r = runCli("match " + glued + " " + free + " -o " + sub + "/m.txt --voxels 30000 --outer-voxels 60000"
+                                  " --samples 40 --threads " + std::to_string(t) + " --out-dir " + sub + "/pics --json " +
+                                  sub + "/m.json",
+                              dir);
+        REQUIRE(r.code == 0);
+        nlohmann::json j = readJson(sub + "/m.json");
+        for (const char* k : {"seconds", "stage_seconds", "seconds_total", "peak_memory_mib", "map", "sparse_map"})
+            j.erase(k);
+        for (auto& f : j["fields"]) f.erase("seconds");
+        reports[t - 1] = j;
+    }
+    CHECK(reports[0].dump() == reports[1].dump());
+    CHECK(reports[0]["side"] == "inner");
+    for (const char* f : {"m.txt", "m.sparse.txt", "pics/source_level.ply", "pics/target_level.ply",
+                          "pics/source_colored.ply", "pics/target_colored.ply", "pics/matches.ply", "pics/matches.obj"}) {
+        CAPTURE(std::string(f));
+        const std::string one = testutil::readFile(dir / (std::string("t1/") + f));
+        CHECK(one.size() > 100);
+        CHECK(one == testutil::readFile(dir / (std::string("t2/") + f)));
+    }
+}
+
+TEST_CASE("an interrupted match leaves no map, no picture and no temporary file") {
+    TempDir dir;
+    std::filesystem::create_directories(dir / "cache");
+    std::filesystem::create_directories(dir / "pics");
+    const std::string args = " match " + kData + "/figure_glued.off " + kData + "/figure_free.off -o " + (dir / "m.txt") +
+                             " --voxels 400000 --outer-voxels 800000 --samples 40 -q --cache " + (dir / "cache") +
+                             " --out-dir " + (dir / "pics");
+    // SIGTERM during the fields (about 10 s of work here), then SIGINT a second run.
+    for (const char* sig : {"TERM", "INT"}) {
+        const std::string cmd = std::string(TOPOMATCH_CLI) + args + " >/dev/null 2>&1 & pid=$!; sleep 2; kill -" + sig +
+                                " $pid; wait $pid; echo $? >" + (dir / "rc");
+        REQUIRE(std::system(cmd.c_str()) == 0);
+        CHECK(testutil::readFile(dir / "rc") == (std::string(sig) == "TERM" ? "143\n" : "130\n"));
+        std::filesystem::remove(dir / "rc");
+        CHECK(dir.fileCount() == 2); // cache/ and pics/ only
+        for (const auto& e : std::filesystem::recursive_directory_iterator(dir.path)) {
+            const std::string name = e.path().filename().string();
+            CHECK_MESSAGE(name.find(".tmp") == std::string::npos, name);
+            CHECK(e.path().parent_path().filename() != "pics");
+        }
+    }
+}
+
 TEST_CASE("match runs the whole method: side, levels, cache, pictures, and exit 1 without comparable levels") {
     TempDir dir;
     const std::string glued = kData + "/figure_glued.off", free = kData + "/figure_free.off";

@@ -60,7 +60,7 @@ struct BatchOptions {
     MethodOptions method;
     std::string out_dir;          ///< must exist
     std::string cache_dir;        ///< "" : fields kept in memory for this run only
-    int jobs = 1;                 ///< pairs at once
+    int jobs = 1;                 ///< pairs at once; each gets method.max_memory / jobs
     bool pictures = false;        ///< NAME/ with the files of writePictures()
     std::size_t eval_vertices = 0; ///< score at most this many vertices per pair (0: all; evaluate.h)
     /// After each pair (done so far, total), from worker threads one at a time.

@@ -111,7 +111,7 @@ void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
         ->check(CLI::Range(1000LL, 2000000000LL));
     cmd->add_option("--padding", m.padding, "outer fields: box margin, fraction of the largest extent (default 0.1)")
         ->check(CLI::Range(0.0, 4.0));
-    cmd->add_option("--max-memory", m.maxMemoryGB, "refuse fields estimated above this many GB (default: 90% of available)")
+    cmd->add_option("--max-memory", m.maxMemoryGB, "refuse fields estimated above this many GB (default: 90% of available; batch: shared by the -j pairs)")
         ->check(CLI::PositiveNumber);
     cmd->add_option("--distance", m.distance, "geodesic (default) or biharmonic")
         ->check(CLI::IsMember({"geodesic", "biharmonic"}));
