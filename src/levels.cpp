@@ -25,20 +25,27 @@ std::vector<double> levelParameters(double step) {
 
 Mesh meshIsosurface(const openvdb::FloatGrid& grid, double iso, bool insideBelow, double unit) {
     // volumeToMesh treats GRID_LEVEL_SET as inside-below and everything else as inside-above;
-    // give it a shallow copy with the class we mean. It returns float points: extract in index
-    // space (small numbers) and map them to world in double, so that shapes far from the origin
-    // keep their precision.
+    // give it a shallow copy with the class we mean. It returns float points: where float
+    // world coordinates would be off by more than 1/1000 voxel (a shape more than 16777 voxels
+    // from the origin), extract in index space (small numbers) and map to world in double.
     auto g = openvdb::FloatGrid::create(std::const_pointer_cast<openvdb::FloatTree>(grid.treePtr()));
     g->setGridClass(insideBelow ? openvdb::GRID_LEVEL_SET : openvdb::GRID_FOG_VOLUME);
+    const openvdb::math::Transform& xf = grid.transform();
+    const openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
+    double reach = 0.0;
+    for (const openvdb::Coord& c : {box.min(), box.max()})
+        reach = std::max(reach, xf.indexToWorld(c).length());
+    const bool indexSpace = reach > 16777.0 * xf.voxelSize()[0];
+    if (!indexSpace) g->setTransform(xf.copy());
     std::vector<openvdb::Vec3s> pts;
     std::vector<openvdb::Vec3I> tris;
     std::vector<openvdb::Vec4I> quads;
     openvdb::tools::volumeToMesh(*g, pts, tris, quads, iso, 0.0, false);
     Mesh m;
     m.vertices.resize(pts.size());
-    const openvdb::math::Transform& xf = grid.transform();
     for (std::size_t i = 0; i < pts.size(); ++i) {
-        const openvdb::Vec3d w = xf.indexToWorld(openvdb::Vec3d(pts[i].x(), pts[i].y(), pts[i].z())) * unit;
+        const openvdb::Vec3d p(pts[i].x(), pts[i].y(), pts[i].z());
+        const openvdb::Vec3d w = (indexSpace ? xf.indexToWorld(p) : p) * unit;
         m.vertices[i] = {w.x(), w.y(), w.z()};
     }
     m.faces.reserve(tris.size() + 2 * quads.size());
