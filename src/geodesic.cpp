@@ -250,6 +250,39 @@ DistanceRows GeodesicSolver::distanceRows(const std::vector<int>& sources, doubl
     return rows;
 }
 
+NearDistances GeodesicSolver::nearDistances(const std::vector<int>& sources, double radius) const {
+    const std::size_t n = internal_.size();
+    for (int v : sources) checked(v);
+    // Each march lists what it reaches; the lists are then laid out by vertex, in source order.
+    std::vector<std::vector<std::pair<int, float>>> reached(sources.size());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, sources.size(), 1), [&](const auto& range) {
+        for (std::size_t k = range.begin(); k != range.end(); ++k) {
+            auto& list = reached[k];
+            march(localScratch(), {sources[k]}, [&](int v, double dv) {
+                if (dv > radius) return Visit::Stop;
+                list.emplace_back(v, float(dv));
+                return Visit::Expand;
+            });
+        }
+    });
+    NearDistances out;
+    out.sources = sources.size();
+    out.start.assign(n + 1, 0);
+    for (const auto& list : reached)
+        for (const auto& e : list) ++out.start[std::size_t(e.first) + 1];
+    for (std::size_t v = 0; v < n; ++v) out.start[v + 1] += out.start[v];
+    out.source.resize(std::size_t(out.start[n]));
+    out.distance.resize(std::size_t(out.start[n]));
+    std::vector<int> fill(out.start.begin(), out.start.end() - 1);
+    for (std::size_t k = 0; k < reached.size(); ++k)
+        for (const auto& [v, d] : reached[k]) {
+            const std::size_t at = std::size_t(fill[std::size_t(v)]++);
+            out.source[at] = int(k);
+            out.distance[at] = d;
+        }
+    return out;
+}
+
 SampleDistances GeodesicSolver::sampleDistances(const std::vector<int>& samples) const {
     SampleDistances out;
     out.rows = distanceRows(samples);

@@ -168,9 +168,27 @@ Eigen::MatrixXd distortionCosts(const Eigen::MatrixXd& gs, const Eigen::MatrixXd
     Eigen::MatrixXd Q(n, n);
     for (Eigen::Index l = 0; l < n; ++l) Q.row(l) = gt.row(map[std::size_t(l)]);
     Eigen::MatrixXd cost(n, n);
-    for (Eigen::Index i = 0; i < n; ++i) {
-        // Σ_l |gs(l, i) − Q(l, j)| minus the term l = i, which is |0 − gt(map i, j)|.
-        cost.row(i) = (Q.colwise() - gs.col(i)).cwiseAbs().colwise().sum() - Q.row(i);
+    // cost(i, j) = Σ_l |gs(l, i) − Q(l, j)| minus the term l = i, which is |0 − gt(map i, j)|.
+    // Four rows at a time: each column of Q is read once per four rows (n = 280: Q is 627 KB
+    // and was streamed once per row).
+    constexpr Eigen::Index kRows = 4;
+    for (Eigen::Index i0 = 0; i0 < n; i0 += kRows) {
+        const Eigen::Index rows = std::min(kRows, n - i0);
+        const double* g[kRows];
+        for (Eigen::Index r = 0; r < kRows; ++r) g[r] = gs.col(i0 + std::min(r, rows - 1)).data();
+        for (Eigen::Index j = 0; j < n; ++j) {
+            const double* q = Q.col(j).data();
+            double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0;
+            for (Eigen::Index l = 0; l < n; ++l) {
+                const double v = q[l];
+                a0 += std::abs(g[0][l] - v);
+                a1 += std::abs(g[1][l] - v);
+                a2 += std::abs(g[2][l] - v);
+                a3 += std::abs(g[3][l] - v);
+            }
+            const double sums[kRows] = {a0, a1, a2, a3};
+            for (Eigen::Index r = 0; r < rows; ++r) cost(i0 + r, j) = sums[r] - Q(i0 + r, j);
+        }
     }
     return cost / double(std::max<Eigen::Index>(1, n - 1));
 }
@@ -581,11 +599,11 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
     // image of the coarse vertex they were merged into.
     clock = std::chrono::steady_clock::now();
     const double reach = 3.5 * std::max(m.source_radius, m.target_radius);
-    DistanceRows rs, rt;
-    tbb::parallel_invoke([&] { rs = GeodesicSolver(source).distanceRows(m.source_samples, reach); },
-                         [&] { rt = GeodesicSolver(target).distanceRows(m.anchor_images, reach); });
-    rs /= float(m.source_diameter);
-    rt /= float(m.target_diameter);
+    NearDistances rs, rt;
+    tbb::parallel_invoke([&] { rs = GeodesicSolver(source).nearDistances(m.source_samples, reach); },
+                         [&] { rt = GeodesicSolver(target).nearDistances(m.anchor_images, reach); });
+    for (float& d : rs.distance) d /= float(m.source_diameter);
+    for (float& d : rt.distance) d /= float(m.target_diameter);
     // Candidates for v: the target vertices merged into the coarse image of v's coarse vertex
     // or into that image's coarse neighbours.
     std::vector<std::vector<int>> members(dt.mesh.vertices.size()), candidates(dt.mesh.vertices.size());

@@ -109,29 +109,49 @@ std::vector<int> denseMap(const DistanceRows& source, const DistanceRows& target
     return out;
 }
 
-std::vector<int> denseMapAmong(const DistanceRows& source, const DistanceRows& target, const std::vector<int>& group,
+std::vector<int> denseMapAmong(const NearDistances& source, const NearDistances& target, const std::vector<int>& group,
                                const std::vector<std::vector<int>>& candidates, const DenseMapOptions& options) {
-    const Eigen::Index m = source.rows(), ns = source.cols();
-    if (target.rows() != m) throw std::invalid_argument("denseMapAmong: the two sides need the same anchors");
-    if (Eigen::Index(group.size()) != ns) throw std::invalid_argument("denseMapAmong: one group per source vertex");
-    const int K = int(std::clamp<Eigen::Index>(options.anchors, 1, m));
-    std::vector<int> out(std::size_t(ns), -1);
-    tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, ns, 256), [&](const auto& range) {
-        std::vector<int> order;
+    const std::size_t m = source.sources, ns = source.vertexCount();
+    if (target.sources != m) throw std::invalid_argument("denseMapAmong: the two sides need the same anchors");
+    if (group.size() != ns) throw std::invalid_argument("denseMapAmong: one group per source vertex");
+    const int K = int(std::clamp<std::size_t>(std::size_t(std::max(options.anchors, 1)), 1, std::max<std::size_t>(m, 1)));
+    constexpr float inf = std::numeric_limits<float>::infinity();
+    std::vector<int> out(ns, -1);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 256), [&](const auto& range) {
+        std::vector<std::pair<float, int>> near;
+        std::vector<int> order, slot(m, -1);
         std::vector<float> sd(static_cast<std::size_t>(K)), td(static_cast<std::size_t>(K));
-        for (Eigen::Index v = range.begin(); v != range.end(); ++v) {
-            const int g = group[std::size_t(v)];
+        for (std::size_t v = range.begin(); v != range.end(); ++v) {
+            const int g = group[v];
             if (g < 0 || std::size_t(g) >= candidates.size() || candidates[std::size_t(g)].empty()) continue;
-            nearestAnchors(source, v, K, order); // v's own K nearest anchors
-            for (int k = 0; k < K; ++k) sd[std::size_t(k)] = source(order[std::size_t(k)], v);
-            float best = std::numeric_limits<float>::infinity();
+            // v's own K nearest anchors, by distance then index; anchors that do not reach v
+            // (infinitely far) fill up in index order.
+            near.clear();
+            for (int e = source.start[v]; e < source.start[v + 1]; ++e)
+                near.emplace_back(source.distance[std::size_t(e)], source.source[std::size_t(e)]);
+            const std::size_t keep = std::min(near.size(), std::size_t(K));
+            std::partial_sort(near.begin(), near.begin() + std::ptrdiff_t(keep), near.end());
+            order.clear();
+            for (std::size_t k = 0; k < keep; ++k) order.push_back(near[k].second), sd[k] = near[k].first;
+            if (keep < std::size_t(K)) {
+                std::vector<char> reached(m, 0);
+                for (const auto& e : near) reached[std::size_t(e.second)] = 1;
+                for (std::size_t a = 0; a < m && order.size() < std::size_t(K); ++a)
+                    if (!reached[a]) sd[order.size()] = inf, order.push_back(int(a));
+            }
+            for (int k = 0; k < K; ++k) slot[std::size_t(order[std::size_t(k)])] = k;
+            float best = inf;
             int bestW = -1;
             for (int w : candidates[std::size_t(g)]) {
-                for (int k = 0; k < K; ++k) td[std::size_t(k)] = target(order[std::size_t(k)], w);
+                std::fill(td.begin(), td.end(), inf);
+                for (int e = target.start[std::size_t(w)]; e < target.start[std::size_t(w) + 1]; ++e)
+                    if (const int k = slot[std::size_t(target.source[std::size_t(e)])]; k >= 0)
+                        td[std::size_t(k)] = target.distance[std::size_t(e)];
                 const float cost = fitCost(sd.data(), td.data(), K);
                 if (cost < best || (cost == best && w < bestW)) best = cost, bestW = w;
             }
-            out[std::size_t(v)] = bestW;
+            for (int k = 0; k < K; ++k) slot[std::size_t(order[std::size_t(k)])] = -1;
+            out[v] = bestW;
         }
     });
     return out;

@@ -33,6 +33,18 @@ struct SampleDistances {
     DistanceRows rows;       ///< rows(k, v): sample k to vertex v
 };
 
+/// Distances from several sources, each only within a radius, stored by vertex (compressed
+/// rows): vertex v's entries are [start[v], start[v + 1]) of `source` (the index k into the
+/// sources given, increasing) and `distance`. Local queries on large meshes reach a small part
+/// of the surface: this holds what they reach, where a DistanceRows holds every vertex.
+struct NearDistances {
+    std::size_t sources = 0;
+    std::vector<int> start;       ///< vertices + 1 offsets
+    std::vector<int> source;
+    std::vector<float> distance;
+    std::size_t vertexCount() const { return start.empty() ? 0 : start.size() - 1; }
+};
+
 class GeodesicSolver {
 public:
     enum class Method { FastMarching, EdgeDijkstra };
@@ -55,6 +67,10 @@ public:
     /// the same as distances({sources[k]}, radius) would give.
     DistanceRows distanceRows(const std::vector<int>& sources,
                               double radius = std::numeric_limits<double>::infinity()) const;
+
+    /// The entries of distanceRows(sources, radius) that are finite, stored by vertex; the
+    /// same numbers.
+    NearDistances nearDistances(const std::vector<int>& sources, double radius) const;
 
     /// What the matcher needs (DESIGN §4): each sample's distances to all vertices, and the
     /// symmetric matrix between the samples (entry (k, l), k < l, from row k).

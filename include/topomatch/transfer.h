@@ -35,8 +35,10 @@ std::vector<int> denseMap(const DistanceRows& source, const DistanceRows& target
 
 /// The same fit with the candidates given: source vertex v chooses among the target vertices
 /// candidates[group[v]] (group −1: v keeps −1), each fitted to v's own nearest anchors. This
-/// refines a coarser map, whose neighbourhood of each image gives the candidates.
-std::vector<int> denseMapAmong(const DistanceRows& source, const DistanceRows& target, const std::vector<int>& group,
+/// refines a coarser map, whose neighbourhood of each image gives the candidates. Distances
+/// from the anchors only as far as the fit looks (NearDistances): anchors that do not reach a
+/// vertex are infinitely far, as unreached entries of a DistanceRows.
+std::vector<int> denseMapAmong(const NearDistances& source, const NearDistances& target, const std::vector<int>& group,
                                const std::vector<std::vector<int>>& candidates, const DenseMapOptions& options = {});
 
 /// A dense map between two meshes from matched anchor vertices (source_anchors[k] ↔
