@@ -857,7 +857,8 @@ void writeField(const std::string& path, const Field& field) {
 
 namespace {
 
-/// Walks a .vdb file's header, file metadata and grid descriptors (the layout OpenVDB 10 writes)
+/// Walks a .vdb file's header, file metadata, grid descriptors and grid metadata (the layout
+/// OpenVDB 10 writes)
 /// and refuses lengths and offsets the file cannot hold: OpenVDB allocates what a damaged length
 /// says before it finds the file too short (fuzzing: a 1 GB grid-type name, 6 GB resident).
 void checkVdbLayout(const std::string& path) {
@@ -912,7 +913,24 @@ void checkVdbLayout(const std::string& path) {
         read(pos, sizeof pos);
         if (pos[0] < 0 || pos[0] > pos[1] || pos[1] > pos[2] || std::uint64_t(pos[2]) > size)
             throw bad("grid offsets outside the file");
-        if (std::uint64_t(pos[2]) < at) throw bad("grid ends before its descriptor");
+        if (std::uint64_t(pos[2]) < at || std::uint64_t(pos[0]) < at) throw bad("grid ends before its descriptor");
+        // The grid's own metadata (fuzzing: a 2 GB string there, 5.9 GB resident): it opens
+        // the grid's data, after the compression flags, and ends before its tree.
+        in.seekg(std::streamoff(pos[0]));
+        at = std::uint64_t(pos[0]);
+        const std::uint64_t end = std::uint64_t(pos[1]);
+        const auto within = [&](std::uint64_t n, const char* what) {
+            if (n > end - std::min(at, end)) throw bad(std::string("grid ") + what + " longer than its block");
+            skip(n, what);
+        };
+        if (version >= 222) u32(); // compression flags
+        const std::uint32_t gridMetas = u32();
+        if (gridMetas > (end - std::min(at, end)) / 12) throw bad("grid metadata count");
+        for (std::uint32_t m = 0; m < gridMetas; ++m) {
+            within(u32(), "metadata name");
+            within(u32(), "metadata type");
+            within(u32(), "metadata value");
+        }
         in.seekg(std::streamoff(pos[2])); // the next descriptor follows this grid
         at = std::uint64_t(pos[2]);
     }
