@@ -850,6 +850,8 @@ void writeField(const std::string& path, const Field& field) {
     openvdb::GridPtrVec grids{sdf, density};
     writeAtomically(path, [&](const std::string& tmp) {
         openvdb::io::File file(tmp);
+        // ZIP, not OpenVDB's default Blosc: readField refuses Blosc grids (checkVdbLayout).
+        file.setCompression(openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK);
         file.write(grids, meta);
         file.close();
     });
@@ -904,7 +906,7 @@ void checkVdbLayout(const std::string& path) {
     }
     const std::uint32_t grids = u32();
     if (grids > (size - at) / 36) throw bad("grid count");
-    if (!offsets) return; // no offsets to walk the grids by: OpenVDB's own checks only
+    if (!offsets) throw bad("no grid offsets (every file OpenVDB 10 writes has them)");
     for (std::uint32_t k = 0; k < grids; ++k) {
         skip(u32(), "grid name");
         skip(u32(), "grid type");
@@ -923,7 +925,17 @@ void checkVdbLayout(const std::string& path) {
             if (n > end - std::min(at, end)) throw bad(std::string("grid ") + what + " longer than its block");
             skip(n, what);
         };
-        if (version >= 222) u32(); // compression flags
+        // Compression flags. Blosc is refused: OpenVDB 10's bloscFromStream reads a chunk of
+        // the size the file declares before comparing it with its buffer (fuzzing: a heap
+        // overflow), and Blosc itself trusts the compressed size in its own header.
+        if (version >= 222) {
+            const std::uint32_t flags = u32();
+            if (flags & ~std::uint32_t(openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK |
+                                       openvdb::io::COMPRESS_BLOSC))
+                throw bad("unknown compression flags");
+            if (flags & openvdb::io::COMPRESS_BLOSC)
+                throw bad("Blosc-compressed grid (not read: topomatch writes ZIP; re-save with ZIP or no compression)");
+        }
         const std::uint32_t gridMetas = u32();
         if (gridMetas > (end - std::min(at, end)) / 12) throw bad("grid metadata count");
         for (std::uint32_t m = 0; m < gridMetas; ++m) {
