@@ -454,9 +454,12 @@ Mesh readPly(const std::string& path) {
     const auto length = [&](const PlyProperty& p) -> long long {
         const double n = value(p.count);
         const std::size_t least = h.format == PlyHeader::Ascii ? 2 : std::size_t(p.type.size); // "0 " per ASCII item
-        if (!(n >= 0.0) || n != std::floor(n) || n > double(b.size() - at) / double(least) + 1.0)
-            throw InputError(path + ": PLY " + where + " announces a list of " + std::to_string(n) +
+        if (!(n >= 0.0) || n != std::floor(n) || n > double(b.size() - at) / double(least) + 1.0) {
+            char count[64];
+            std::snprintf(count, sizeof count, "%.0f", n);
+            throw InputError(path + ": PLY " + where + " announces a list of " + count +
                              " items, more than the file holds");
+        }
         return (long long)n;
     };
 
