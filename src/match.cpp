@@ -611,16 +611,20 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
     std::vector<std::vector<int>> ring(dt.mesh.vertices.size());
     for (const auto& t : dt.mesh.faces)
         for (int k = 0; k < 3; ++k) ring[std::size_t(t[k])].push_back(t[(k + 1) % 3]), ring[std::size_t(t[k])].push_back(t[(k + 2) % 3]);
-    for (std::size_t c = 0; c < ring.size(); ++c) {
-        // Two coarse rings: a seed from anchors that were not moved can be off by more than one.
-        std::vector<int> around = ring[c];
-        around.push_back(int(c));
-        for (int a : ring[c]) around.insert(around.end(), ring[std::size_t(a)].begin(), ring[std::size_t(a)].end());
-        std::sort(around.begin(), around.end());
-        around.erase(std::unique(around.begin(), around.end()), around.end());
-        for (int a : around) candidates[c].insert(candidates[c].end(), members[std::size_t(a)].begin(), members[std::size_t(a)].end());
-        std::sort(candidates[c].begin(), candidates[c].end());
-    }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ring.size(), 256), [&](const auto& range) {
+        std::vector<int> around;
+        for (std::size_t c = range.begin(); c != range.end(); ++c) {
+            // Two coarse rings: a seed from anchors that were not moved can be off by more than one.
+            around = ring[c];
+            around.push_back(int(c));
+            for (int a : ring[c]) around.insert(around.end(), ring[std::size_t(a)].begin(), ring[std::size_t(a)].end());
+            std::sort(around.begin(), around.end());
+            around.erase(std::unique(around.begin(), around.end()), around.end());
+            for (int a : around)
+                candidates[c].insert(candidates[c].end(), members[std::size_t(a)].begin(), members[std::size_t(a)].end());
+            std::sort(candidates[c].begin(), candidates[c].end());
+        }
+    });
     std::vector<int> group(source.vertices.size());
     for (std::size_t v = 0; v < group.size(); ++v) group[v] = m.dense[std::size_t(ds.representative[v])];
     DenseMapOptions dense;

@@ -15,10 +15,11 @@
 // for any 64-bit n). Outside the fuzzer such a request throws std::bad_alloc, which readField
 // turns into an InputError (exit 2); AddressSanitizer's operator new aborts instead, which
 // stopped every fuzzing run within minutes on this one known class. Here new and delete go
-// through malloc and free (still checked by AddressSanitizer) and refuse above 1 GB, below
-// libFuzzer's own limit of 2 GB (outside the fuzzer such a block is reserved, never touched).
+// through malloc and free (still checked by AddressSanitizer) and refuse blocks above 64 MB: a
+// field's reader needs none that large (its largest are node tables of a few hundred KB), and
+// blocks of 1-4 GB declared by damaged files made single inputs take 18 s and 7 GB under ASan.
 namespace {
-constexpr std::size_t kLimit = std::size_t(1) << 30;
+constexpr std::size_t kLimit = std::size_t(64) << 20;
 void* allocate(std::size_t n, std::size_t align = 0) {
     if (n > kLimit) throw std::bad_alloc();
     void* p = align > alignof(std::max_align_t) ? std::aligned_alloc(align, (n + align - 1) / align * align)
