@@ -850,8 +850,10 @@ void writeField(const std::string& path, const Field& field) {
     openvdb::GridPtrVec grids{sdf, density};
     writeAtomically(path, [&](const std::string& tmp) {
         openvdb::io::File file(tmp);
-        // ZIP, not OpenVDB's default Blosc: readField refuses Blosc grids (checkVdbLayout).
-        file.setCompression(openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK);
+        // Active values only, uncompressed: readField refuses compressed grids (checkVdbLayout).
+        // ZIP shrank the fields by a few percent (floats barely compress) and made writing 5-7
+        // times slower than OpenVDB's default Blosc.
+        file.setCompression(openvdb::io::COMPRESS_ACTIVE_MASK);
         file.write(grids, meta);
         file.close();
     });
@@ -925,16 +927,15 @@ void checkVdbLayout(const std::string& path) {
             if (n > end - std::min(at, end)) throw bad(std::string("grid ") + what + " longer than its block");
             skip(n, what);
         };
-        // Compression flags. Blosc is refused: OpenVDB 10's bloscFromStream reads a chunk of
-        // the size the file declares before comparing it with its buffer (fuzzing: a heap
-        // overflow), and Blosc itself trusts the compressed size in its own header.
+        // Compression flags: only uncompressed grids are read. OpenVDB 10's bloscFromStream
+        // reads a chunk of the size the file declares before comparing it with its buffer
+        // (fuzzing: a heap overflow), Blosc itself trusts the compressed size in its own
+        // header, and uncompressed values are read in the sizes the node masks give.
         if (version >= 222) {
             const std::uint32_t flags = u32();
-            if (flags & ~std::uint32_t(openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK |
-                                       openvdb::io::COMPRESS_BLOSC))
-                throw bad("unknown compression flags");
-            if (flags & openvdb::io::COMPRESS_BLOSC)
-                throw bad("Blosc-compressed grid (not read: topomatch writes ZIP; re-save with ZIP or no compression)");
+            if (flags & ~std::uint32_t(openvdb::io::COMPRESS_ACTIVE_MASK))
+                throw bad(std::string(flags & openvdb::io::COMPRESS_BLOSC ? "Blosc" : "ZIP or unknown") +
+                          "-compressed grid (topomatch writes and reads uncompressed fields)");
         }
         const std::uint32_t gridMetas = u32();
         if (gridMetas > (end - std::min(at, end)) / 12) throw bad("grid metadata count");

@@ -192,6 +192,23 @@ TEST_CASE("corrupt or foreign .vdb files are refused with InputError") {
     const std::string bytes = testutil::readFile(dir / "ball.vdb");
     std::ofstream(dir / "cut.vdb", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
     CHECK_THROWS_AS(readField(dir / "cut.vdb"), InputError);
+    // The same field with OpenVDB's default compression (Blosc here): refused before OpenVDB
+    // reads a value, as OpenVDB 10's Blosc reader overruns its buffer on damaged chunks.
+    {
+        const Field& f = ballField();
+        openvdb::MetaMap meta;
+        for (const char* k : {"rho", "vmax", "voxel_size"}) meta.insertMeta(k, openvdb::DoubleMetadata(1.0));
+        meta.insertMeta("side", openvdb::StringMetadata("inner"));
+        openvdb::io::File file(dir / "blosc.vdb");
+        file.setCompression(openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK);
+        file.write(openvdb::GridPtrVec{f.sdf->deepCopy(), f.density->deepCopy()}, meta);
+    }
+    try {
+        readField(dir / "blosc.vdb");
+        FAIL("accepted");
+    } catch (const InputError& e) {
+        CHECK(std::string(e.what()).find("Blosc-compressed grid") != std::string::npos);
+    }
 }
 
 TEST_CASE("damaged .vdb files the fuzzer made are refused with one short line, before OpenVDB allocates") {
