@@ -254,6 +254,14 @@ bool nativeLittleEndian() {
     return first == 1;
 }
 
+/// A scalar of type T from its bytes (already in this machine's byte order), as a double.
+template <class T>
+double plyScalar(const unsigned char* raw) {
+    T x;
+    std::memcpy(&x, raw, sizeof x);
+    return double(x);
+}
+
 /// A PLY scalar type: its size in bytes and how to read it.
 struct PlyType {
     int size = 0;
@@ -418,37 +426,14 @@ Mesh readPly(const std::string& path) {
         at += std::size_t(t.size);
         const bool little = h.format == PlyHeader::LittleEndian;
         if (little != nativeLittleEndian()) std::reverse(raw, raw + t.size);
-        switch (t.kind) {
-        case PlyType::Float:
-            if (t.size == 4) {
-                float f;
-                std::memcpy(&f, raw, 4);
-                return f;
-            } else {
-                double d;
-                std::memcpy(&d, raw, 8);
-                return d;
-            }
-        case PlyType::Signed: {
-            std::int64_t v = 0;
-            switch (t.size) {
-            case 1: { std::int8_t x; std::memcpy(&x, raw, 1); v = x; break; }
-            case 2: { std::int16_t x; std::memcpy(&x, raw, 2); v = x; break; }
-            default: { std::int32_t x; std::memcpy(&x, raw, 4); v = x; break; }
-            }
-            return double(v);
-        }
-        case PlyType::Unsigned: {
-            std::uint64_t v = 0;
-            switch (t.size) {
-            case 1: { std::uint8_t x; std::memcpy(&x, raw, 1); v = x; break; }
-            case 2: { std::uint16_t x; std::memcpy(&x, raw, 2); v = x; break; }
-            default: { std::uint32_t x; std::memcpy(&x, raw, 4); v = x; break; }
-            }
-            return double(v);
-        }
-        }
-        return 0.0;
+        if (t.kind == PlyType::Float) return t.size == 4 ? plyScalar<float>(raw) : plyScalar<double>(raw);
+        if (t.kind == PlyType::Signed)
+            return t.size == 1   ? plyScalar<std::int8_t>(raw)
+                   : t.size == 2 ? plyScalar<std::int16_t>(raw)
+                                 : plyScalar<std::int32_t>(raw);
+        return t.size == 1   ? plyScalar<std::uint8_t>(raw)
+               : t.size == 2 ? plyScalar<std::uint16_t>(raw)
+                             : plyScalar<std::uint32_t>(raw);
     };
     // A list's length: a whole number the rest of the file can hold.
     const auto length = [&](const PlyProperty& p) -> long long {
