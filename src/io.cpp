@@ -169,6 +169,17 @@ std::string slurp(const std::string& path) {
     return data;
 }
 
+/// The whole token as a number. from_chars first; it rejects a leading '+', and "inf"/"nan"
+/// spellings vary, so strtod decides what it refuses.
+bool parseNumber(std::string_view t, double& v) {
+    const auto r = std::from_chars(t.data(), t.data() + t.size(), v);
+    if (r.ec == std::errc() && r.ptr == t.data() + t.size()) return true;
+    const std::string copy(t);
+    char* end = nullptr;
+    v = std::strtod(copy.c_str(), &end);
+    return !copy.empty() && end == copy.c_str() + copy.size();
+}
+
 /// Line-oriented tokenizer over a text buffer; '#' starts a comment.
 class TextCursor {
 public:
@@ -201,15 +212,8 @@ public:
     double number(const char* what) {
         const std::string_view t = token();
         double v = 0.0;
-        const auto r = std::from_chars(t.data(), t.data() + t.size(), v);
         if (t.empty()) fail(std::string("missing ") + what);
-        if (r.ec != std::errc() || r.ptr != t.data() + t.size()) {
-            // from_chars rejects a leading '+' and "inf"/"nan" spellings vary: try strtod.
-            std::string copy(t);
-            char* endp = nullptr;
-            v = std::strtod(copy.c_str(), &endp);
-            if (endp != copy.c_str() + copy.size()) fail("'" + copy + "' is not a number (" + what + ")");
-        }
+        if (!parseNumber(t, v)) fail("'" + std::string(t) + "' is not a number (" + what + ")");
         return v;
     }
     long long integer(const char* what) {
@@ -235,16 +239,21 @@ private:
     std::size_t pos_ = 0, lineStart_ = 0, lineEnd_ = 0, cur_ = 0, line_ = 0;
 };
 
-/// Adds a polygon fanned into triangles, checking indices; returns false if degenerate.
+/// Adds polygon idx[0..n) fanned into triangles, dropping degenerate ones (indices checked).
+void fanPolygon(Mesh& m, const long long* idx, std::size_t n) {
+    for (std::size_t k = 1; k + 1 < n; ++k) {
+        const std::array<int, 3> t{int(idx[0]), int(idx[k]), int(idx[k + 1])};
+        if (t[0] != t[1] && t[1] != t[2] && t[0] != t[2]) m.faces.push_back(t);
+    }
+}
+
+/// Adds a polygon fanned into triangles, checking indices.
 void addPolygon(Mesh& m, const std::vector<long long>& idx, TextCursor& cur) {
     const long long n = (long long)m.vertices.size();
     for (long long i : idx)
         if (i < 0 || i >= n)
             cur.fail("face refers to vertex " + std::to_string(i) + " but there are " + std::to_string(n));
-    for (std::size_t k = 1; k + 1 < idx.size(); ++k) {
-        const std::array<int, 3> t{int(idx[0]), int(idx[k]), int(idx[k + 1])};
-        if (t[0] != t[1] && t[1] != t[2] && t[0] != t[2]) m.faces.push_back(t);
-    }
+    fanPolygon(m, idx.data(), idx.size());
 }
 
 bool nativeLittleEndian() {
@@ -402,9 +411,11 @@ Mesh readPly(const std::string& path) {
 
     std::size_t at = h.data;
     const std::string& b = bytes;
-    std::string where; // "vertex 12", for messages
+    const PlyElement* element = nullptr; // the row being read, for messages: "vertex 12"
+    long long row = 0;
+    const auto where = [&] { return element->name + " " + std::to_string(row); };
     const auto truncated = [&]() {
-        return InputError(path + ": truncated: the PLY data ends in " + where);
+        return InputError(path + ": truncated: the PLY data ends in " + where());
     };
     // One value of type t, as a double (integers up to 2^53 exactly).
     const auto value = [&](const PlyType& t) -> double {
@@ -413,11 +424,10 @@ Mesh readPly(const std::string& path) {
             const std::size_t start = at;
             while (at < b.size() && !std::isspace((unsigned char)b[at])) ++at;
             if (start == at) throw truncated();
-            const std::string tok(b, start, at - start);
-            char* end = nullptr;
-            const double x = std::strtod(tok.c_str(), &end);
-            if (end != tok.c_str() + tok.size())
-                throw InputError(path + ": PLY " + where + ": '" + tok.substr(0, 20) + "' is not a number");
+            const std::string_view tok = std::string_view(b).substr(start, at - start);
+            double x = 0.0;
+            if (!parseNumber(tok, x))
+                throw InputError(path + ": PLY " + where() + ": '" + std::string(tok.substr(0, 20)) + "' is not a number");
             return x;
         }
         if (b.size() - at < std::size_t(t.size)) throw truncated();
@@ -442,22 +452,24 @@ Mesh readPly(const std::string& path) {
         if (!(n >= 0.0) || n != std::floor(n) || n > double(b.size() - at) / double(least) + 1.0) {
             char count[64];
             std::snprintf(count, sizeof count, "%.0f", n);
-            throw InputError(path + ": PLY " + where + " announces a list of " + count +
+            throw InputError(path + ": PLY " + where() + " announces a list of " + count +
                              " items, more than the file holds");
         }
         return (long long)n;
     };
 
     Mesh m;
-    std::vector<long long> polygon;
-    std::vector<std::vector<long long>> polygons; // checked once every vertex is known
+    // Faces' indices, flat (face f: [faceStart[f], faceStart[f + 1])), checked once every
+    // vertex is known.
+    std::vector<long long> indices;
+    std::vector<std::size_t> faceStart{0};
     for (std::size_t e = 0; e < h.elements.size(); ++e) {
         const PlyElement& el = h.elements[e];
         const bool isVertex = int(e) == vertexElement, isFace = int(e) == faceElement;
         if (isVertex) m.vertices.reserve(std::size_t(el.count));
-        if (isFace) polygons.reserve(std::size_t(el.count));
-        for (long long r = 0; r < el.count; ++r) {
-            where = el.name + " " + std::to_string(r);
+        if (isFace) faceStart.reserve(std::size_t(el.count) + 1);
+        element = &el;
+        for (row = 0; row < el.count; ++row) {
             Eigen::Vector3d p = Eigen::Vector3d::Zero();
             for (std::size_t k = 0; k < el.properties.size(); ++k) {
                 const PlyProperty& prop = el.properties[k];
@@ -470,35 +482,31 @@ Mesh readPly(const std::string& path) {
                 }
                 const long long n = length(prop);
                 const bool keep = isFace && int(k) == indexList;
-                if (keep) polygon.resize(std::size_t(n));
                 for (long long i = 0; i < n; ++i) {
                     const double x = value(prop.type);
                     if (keep) {
                         if (x != std::floor(x) || std::abs(x) > 9e15)
-                            throw InputError(path + ": PLY " + where + ": vertex index " + std::to_string(x) +
+                            throw InputError(path + ": PLY " + where() + ": vertex index " + std::to_string(x) +
                                              " is not a whole number");
-                        polygon[std::size_t(i)] = (long long)x;
+                        indices.push_back((long long)x);
                     }
                 }
-                if (keep) polygons.push_back(polygon);
+                if (keep) faceStart.push_back(indices.size());
             }
             if (isVertex) m.vertices.push_back(p);
         }
     }
     const long long nv = (long long)m.vertices.size();
-    for (std::size_t f = 0; f < polygons.size(); ++f) {
-        const auto& idx = polygons[f];
-        if (idx.size() < 3)
-            throw InputError(path + ": PLY face " + std::to_string(f) + " has " + std::to_string(idx.size()) +
-                             " vertices");
-        for (long long i : idx)
-            if (i < 0 || i >= nv)
-                throw InputError(path + ": PLY face " + std::to_string(f) + " refers to vertex " + std::to_string(i) +
-                                 " but there are " + std::to_string(nv));
-        for (std::size_t k = 1; k + 1 < idx.size(); ++k) {
-            const std::array<int, 3> t{int(idx[0]), int(idx[k]), int(idx[k + 1])};
-            if (t[0] != t[1] && t[1] != t[2] && t[0] != t[2]) m.faces.push_back(t);
-        }
+    for (std::size_t f = 0; f + 1 < faceStart.size(); ++f) {
+        const long long* idx = indices.data() + faceStart[f];
+        const std::size_t count = faceStart[f + 1] - faceStart[f];
+        if (count < 3)
+            throw InputError(path + ": PLY face " + std::to_string(f) + " has " + std::to_string(count) + " vertices");
+        for (std::size_t k = 0; k < count; ++k)
+            if (idx[k] < 0 || idx[k] >= nv)
+                throw InputError(path + ": PLY face " + std::to_string(f) + " refers to vertex " +
+                                 std::to_string(idx[k]) + " but there are " + std::to_string(nv));
+        fanPolygon(m, idx, count);
     }
     return m;
 }

@@ -120,6 +120,7 @@ std::vector<int> denseMapAmong(const NearDistances& source, const NearDistances&
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 256), [&](const auto& range) {
         std::vector<std::pair<float, int>> near;
         std::vector<int> order, slot(m, -1);
+        std::vector<char> reached(m, 0);
         std::vector<float> sd(static_cast<std::size_t>(K)), td(static_cast<std::size_t>(K));
         for (std::size_t v = range.begin(); v != range.end(); ++v) {
             const int g = group[v];
@@ -134,10 +135,10 @@ std::vector<int> denseMapAmong(const NearDistances& source, const NearDistances&
             order.clear();
             for (std::size_t k = 0; k < keep; ++k) order.push_back(near[k].second), sd[k] = near[k].first;
             if (keep < std::size_t(K)) {
-                std::vector<char> reached(m, 0);
                 for (const auto& e : near) reached[std::size_t(e.second)] = 1;
                 for (std::size_t a = 0; a < m && order.size() < std::size_t(K); ++a)
                     if (!reached[a]) sd[order.size()] = inf, order.push_back(int(a));
+                for (const auto& e : near) reached[std::size_t(e.second)] = 0;
             }
             for (int k = 0; k < K; ++k) slot[std::size_t(order[std::size_t(k)])] = k;
             float best = inf;

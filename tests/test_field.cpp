@@ -203,12 +203,7 @@ TEST_CASE("corrupt or foreign .vdb files are refused with InputError") {
         file.setCompression(openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK);
         file.write(openvdb::GridPtrVec{f.sdf->deepCopy(), f.density->deepCopy()}, meta);
     }
-    try {
-        readField(dir / "blosc.vdb");
-        FAIL("accepted");
-    } catch (const InputError& e) {
-        CHECK(std::string(e.what()).find("Blosc-compressed grid") != std::string::npos);
-    }
+    CHECK_THROWS_WITH_AS(readField(dir / "blosc.vdb"), doctest::Contains("Blosc-compressed grid"), InputError);
 }
 
 TEST_CASE("damaged .vdb files the fuzzer made are refused with one short line, before OpenVDB allocates") {

@@ -19,6 +19,12 @@ void writeRaw(const std::string& path, const std::string& text) {
     std::ofstream out(path, std::ios::binary);
     out << text;
 }
+/// Writes `bytes` to dir/name and checks that readMesh refuses it with a message holding `says`.
+void refused(const TempDir& dir, const std::string& name, const std::string& bytes, const std::string& says) {
+    writeRaw(dir / name, bytes);
+    CAPTURE(name);
+    CHECK_THROWS_WITH_AS(readMesh(dir / name), doctest::Contains(says.c_str()), InputError);
+}
 double maxDistance(const Mesh& a, const Mesh& b) {
     double d = 0.0;
     for (std::size_t i = 0; i < a.vertices.size(); ++i) d = std::max(d, (a.vertices[i] - b.vertices[i]).norm());
@@ -110,22 +116,13 @@ TEST_CASE("PLY bodies: both byte orders, any scalar types, extra properties and 
                              "property list int int vertex_indices\nend_header\n";
     std::string verts(36, '\0');
     const auto le = [](std::int32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
-    const auto refused = [&](const char* name, const std::string& body, const std::string& says) {
-        writeRaw(dir / name, body);
-        try {
-            readMesh(dir / name);
-            FAIL("read " << name);
-        } catch (const InputError& e) {
-            CHECK_MESSAGE(std::string(e.what()).find(says) != std::string::npos, e.what());
-        }
-    };
-    refused("long.ply", head + verts + le(2000000000) + le(0), "more than the file holds");
-    refused("neg.ply", head + verts + le(-1) + le(0), "more than the file holds");
-    refused("index.ply", head + verts + le(3) + le(0) + le(1) + le(9), "refers to vertex 9 but there are 3");
-    refused("short.ply", head + verts + le(3) + le(0) + le(1), "truncated: the PLY data ends in face 0");
-    refused("noz.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n",
+    refused(dir, "long.ply", head + verts + le(2000000000) + le(0), "more than the file holds");
+    refused(dir, "neg.ply", head + verts + le(-1) + le(0), "more than the file holds");
+    refused(dir, "index.ply", head + verts + le(3) + le(0) + le(1) + le(9), "refers to vertex 9 but there are 3");
+    refused(dir, "short.ply", head + verts + le(3) + le(0) + le(1), "truncated: the PLY data ends in face 0");
+    refused(dir, "noz.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n",
             "no x, y and z");
-    refused("frac.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+    refused(dir, "frac.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                         "property float z\nelement face 1\nproperty list uchar float vertex_indices\nend_header\n"
                         "0 0 0\n1 0 0\n0 1 0\n3 0 1 1.5\n",
             "not a whole number");
@@ -278,21 +275,12 @@ TEST_CASE("PLY headers and STL sizes are checked before the body is read") {
     const std::string head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                              "property float z\nelement face 1\nproperty list uchar int vertex_indices\n";
     const std::string body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
-    const auto refused = [&](const std::string& name, const std::string& text, const std::string& says) {
-        { std::ofstream(dir / name, std::ios::binary) << text; }
-        try {
-            topomatch::readMesh(dir / name);
-            FAIL("read " << name);
-        } catch (const topomatch::InputError& e) {
-            CHECK(std::string(e.what()).find(says) != std::string::npos);
-        }
-    };
-    refused("noend.ply", head, "no end_header");
-    refused("badformat.ply", "ply\nformat ascii 2.0\n" + head.substr(20) + "end_header\n" + body, "not understood");
-    refused("binary.ply", std::string("ply\nformat ascii 1.0\x01\x02\n") + "end_header\n", "non-text");
-    refused("huge.ply", "ply\nformat ascii 1.0\nelement vertex 999999999\nend_header\n", "more than the file");
-    refused("prop.ply", head.substr(0, 30) + "property float\n" + "end_header\n", "not understood");
+    refused(dir, "noend.ply", head, "no end_header");
+    refused(dir, "badformat.ply", "ply\nformat ascii 2.0\n" + head.substr(20) + "end_header\n" + body, "not understood");
+    refused(dir, "binary.ply", std::string("ply\nformat ascii 1.0\x01\x02\n") + "end_header\n", "non-text");
+    refused(dir, "huge.ply", "ply\nformat ascii 1.0\nelement vertex 999999999\nend_header\n", "more than the file");
+    refused(dir, "prop.ply", head.substr(0, 30) + "property float\n" + "end_header\n", "not understood");
     std::string stl(84, '\0');
     stl[80] = 7; // 7 triangles declared, none there
-    refused("short.stl", stl, "neither an ASCII STL");
+    refused(dir, "short.stl", stl, "neither an ASCII STL");
 }

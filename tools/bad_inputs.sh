@@ -43,18 +43,23 @@ row() { # description, then the command's arguments
 
 echo '| case | exit | stderr lines | files left | message |'
 echo '|---|---|---|---|---|'
-row "missing file" field in/nosuch.off -o out/f.vdb
-row "unknown format (.xyz)" field in/t.xyz -o out/f.vdb
-row "empty file" field in/empty.off -o out/f.vdb
-row "truncated OFF" field in/trunc.off -o out/f.vdb
-row "garbage bytes" field in/junk.off -o out/f.vdb
-row "face index out of range" field in/idx.off -o out/f.vdb
-row "NaN coordinate" field in/nan.off -o out/f.vdb
-row "no faces" field in/nofaces.off -o out/f.vdb
-row "a lone triangle" field in/triangle.off -o out/f.vdb
-row "flat sheet (no volume)" field in/flat.off -o out/f.vdb
-row "binary PLY list longer than the file" field in/list.ply -o out/f.vdb
-row "PLY header without end_header" field in/noend.ply -o out/f.vdb
+# Bad mesh files, each given to `field`: case|file.
+while IFS='|' read -r what file; do
+  row "$what" field "in/$file" -o out/f.vdb
+done <<'CASES'
+missing file|nosuch.off
+unknown format (.xyz)|t.xyz
+empty file|empty.off
+truncated OFF|trunc.off
+garbage bytes|junk.off
+face index out of range|idx.off
+NaN coordinate|nan.off
+no faces|nofaces.off
+a lone triangle|triangle.off
+flat sheet (no volume)|flat.off
+binary PLY list longer than the file|list.ply
+PLY header without end_header|noend.ply
+CASES
 row "output directory missing" field "$data/torus.off" -o out/no/dir/f.vdb
 row "corrupt .vdb" levels in/bad.vdb --out-dir out
 row "truncated .vdb" levels in/cut.vdb --out-dir out

@@ -1,10 +1,11 @@
 // topomatch/voxelize.h — mesh → sparse signed distance grid (the first pipeline stage).
 //
 // voxelize() turns a triangle mesh into an OpenVDB FloatGrid level set `sdf` (GRID_LEVEL_SET,
-// world units unless the shape is tiny or huge (see `unit`), negative inside): true distances over the whole interior, a narrow band of
-// `exterior_band` voxels outside. Open meshes (scans, TOPKIDS) are closed first by capping every
-// boundary loop, so the inside is found by OpenVDB's flood fill without leaking through holes;
-// self-intersecting closed meshes give the union of their volumes. It also measures the
+// world units unless the shape is tiny or huge (see `unit`), negative inside): true distances
+// over the whole interior, a narrow band of `exterior_band` voxels outside. Open meshes (scans,
+// TOPKIDS) are closed first by capping every boundary loop, so the inside is found by OpenVDB's
+// flood fill without leaking through holes; self-intersecting closed meshes give the union of
+// their volumes. It also measures the
 // maximal radius rho (the largest distance from an interior point to the surface), which the
 // field of both sides uses.
 //

@@ -111,7 +111,8 @@ void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
         ->check(CLI::Range(1000LL, 2000000000LL));
     cmd->add_option("--padding", m.padding, "outer fields: box margin, fraction of the largest extent (default 0.1)")
         ->check(CLI::Range(0.0, 4.0));
-    cmd->add_option("--max-memory", m.maxMemoryGB, "refuse fields estimated above this many GB (default: 90% of available; batch: shared by the -j pairs)")
+    cmd->add_option("--max-memory", m.maxMemoryGB,
+                    "refuse fields estimated above this many GB (default: 90% of available; batch: shared by the -j pairs)")
         ->check(CLI::PositiveNumber);
     cmd->add_option("--distance", m.distance, "geodesic (default) or biharmonic")
         ->check(CLI::IsMember({"geodesic", "biharmonic"}));
@@ -134,9 +135,10 @@ int runMatch(const MatchArgs& a, const Common& c) {
     p.end(std::to_string(source.vertices.size()) + " and " + std::to_string(target.vertices.size()) + " vertices");
     for (const auto& [mesh, file] : {std::pair{&source, &a.source}, std::pair{&target, &a.target}})
         if (mesh->vertices.size() < 4 || mesh->faces.empty()) throw InputError(*file + ": too few vertices to match");
-    for (const auto& [mesh, file] : {std::pair{&source, &a.source}, std::pair{&target, &a.target}})
-        if (const std::size_t n = analyzeTopology(*mesh).components; n > 1)
-            p.message(*file + " has " + std::to_string(n) +
+    const Topology sourceTopology = analyzeTopology(source), targetTopology = analyzeTopology(target);
+    for (const auto& [topology, file] : {std::pair{&sourceTopology, &a.source}, std::pair{&targetTopology, &a.target}})
+        if (topology->components > 1)
+            p.message(*file + " has " + std::to_string(topology->components) +
                       " components: the largest surface is matched, and the other vertices take the image of "
                       "the nearest matched vertex");
 
@@ -177,8 +179,8 @@ int runMatch(const MatchArgs& a, const Common& c) {
     if (!c.json.empty()) {
         Json j;
         j["command"] = "match";
-        j["source"] = cli::meshReport(a.source, source, analyzeTopology(source));
-        j["target"] = cli::meshReport(a.target, target, analyzeTopology(target));
+        j["source"] = cli::meshReport(a.source, source, sourceTopology);
+        j["target"] = cli::meshReport(a.target, target, targetTopology);
         append(j, cli::methodReport(r, a.distance));
         j["map"] = a.output;
         j["sparse_map"] = sparseMapPath(a.output);
