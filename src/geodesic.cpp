@@ -53,6 +53,7 @@ struct GeodesicSolver::Scratch {
         }
         heap[i] = key;
     }
+    int top() const { return int(heap.front() & 0xffffffffu); }
     int pop() {
         const std::uint64_t top = heap.front(), last = heap.back();
         heap.pop_back();
@@ -129,11 +130,13 @@ GeodesicSolver::GeodesicSolver(const Mesh& mesh, Method method) : method_(method
             for (int step = 1; step <= 2; ++step) {
                 const int w = t[(iv + step) % 3], u = t[(iv + 3 - step) % 3];
                 const Eigen::Vector3d &P = mesh.vertices[v], &W = mesh.vertices[w], &U = mesh.vertices[u];
-                Corner c{internal_[w], internal_[u], (W - P).norm(), (W - U).norm(), (U - P).norm(), 0.0, 0.0};
-                if (c.vu > 0.0) {
-                    c.wx = (c.vw * c.vw - c.uw * c.uw + c.vu * c.vu) / (2.0 * c.vu);
-                    c.wy = std::sqrt(std::max(0.0, c.vw * c.vw - c.wx * c.wx));
+                const double vw = (W - P).norm(), uw = (W - U).norm(), vu = (U - P).norm();
+                double wx = 0.0, wy = 0.0;
+                if (vu > 0.0) {
+                    wx = (vw * vw - uw * uw + vu * vu) / (2.0 * vu);
+                    wy = std::sqrt(std::max(0.0, vw * vw - wx * wx));
                 }
+                const Corner c{internal_[w], internal_[u], float(vw), float(vu), float(wx), float(wy)};
                 corners_.push_back(c);
             }
         }
@@ -143,19 +146,22 @@ GeodesicSolver::GeodesicSolver(const Mesh& mesh, Method method) : method_(method
 
 /// Distance at w through triangle (v, w, u) from the accepted values dv, du: the triangle
 /// is unfolded with v at the origin and u on the +x axis (w at (wx, wy), wy > 0), and the
-/// virtual point source at distances dv, du lies below the axis; edge paths where the
-/// straight line from it would not cross the side vu.
+/// virtual point source at distances dv, du lies below the axis. Infinity where the straight
+/// line from it to w would not cross the side vu: the march keeps the edge paths dv + |vw|
+/// (and u's own expansion offered du + |uw|).
 double GeodesicSolver::unfold(const Corner& c, double dv, double du) {
-    const double edge = std::min(dv + c.vw, du + c.uw);
-    if (c.vu <= 0.0 || c.wy <= 0.0) return edge;
-    const double sx = (dv * dv - du * du + c.vu * c.vu) * (0.5 / c.vu);
+    const double vu = c.vu, wx = c.wx, wy = c.wy;
+    if (vu <= 0.0 || wy <= 0.0) return kInf;
+    const double sx = (dv * dv - du * du + vu * vu) * (0.5 / vu);
     const double sy2 = dv * dv - sx * sx;
-    if (sy2 < 0.0) return edge; // the two distances are not a point source's
+    if (sy2 < 0.0) return kInf; // the two distances are not a point source's
     const double sy = -std::sqrt(sy2);
-    const double x0 = sx + (c.wx - sx) * (-sy) / (c.wy - sy);
-    if (x0 < 0.0 || x0 > c.vu) return edge;
-    const double ex = c.wx - sx, ey = c.wy - sy;
-    return std::min(edge, std::sqrt(ex * ex + ey * ey));
+    // The line from the source (sx, sy) to w crosses the axis at x0 = sx + (wx - sx)(-sy)/(wy - sy);
+    // 0 <= x0 <= vu, multiplied out by wy - sy > 0.
+    const double cross = sx * wy - wx * sy;
+    if (cross < 0.0 || cross > vu * (wy - sy)) return kInf;
+    const double ex = wx - sx, ey = wy - sy;
+    return std::sqrt(ex * ex + ey * ey);
 }
 
 template <class Accept>
@@ -170,6 +176,12 @@ void GeodesicSolver::march(Scratch& s, const std::vector<int>& sources, Accept&&
     while (!s.heap.empty()) {
         const int v = s.pop();
         if (s.accepted(v)) continue;
+        // The next vertex to leave the heap is most likely the present top: its corners are
+        // fetched while this one is expanded (a march is mostly waiting on corner loads).
+        if (!s.heap.empty()) {
+            const char* next = reinterpret_cast<const char*>(corners_.data() + start_[s.top()]);
+            for (int line = 0; line < 5; ++line) __builtin_prefetch(next + 64 * line);
+        }
         const double dv = s.get(v);
         s.accept(v);
         const Visit visit = accept(original_[std::size_t(v)], dv);

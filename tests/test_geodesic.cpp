@@ -54,10 +54,14 @@ TEST_CASE("fast marching is exact on a flat grid from a vertex") {
             m.faces.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
         }
     const std::vector<double> d = GeodesicSolver(m).distances({id(0, 0)});
+    // Exact up to the solver's single-precision copy of the triangles (a relative 6e-8 per
+    // side length): the error per unit of distance stays at that level.
     double worst = 0.0;
     for (int i = 0; i <= n; ++i)
-        for (int j = 0; j <= n; ++j) worst = std::max(worst, std::abs(d[id(i, j)] - std::hypot(i, j)));
-    CHECK(worst < 1e-9);
+        for (int j = 0; j <= n; ++j)
+            if (i + j > 0) worst = std::max(worst, std::abs(d[id(i, j)] - std::hypot(i, j)) / std::hypot(i, j));
+    CHECK(d[id(0, 0)] == 0.0);
+    CHECK(worst < 1e-7);
 }
 
 TEST_CASE("pruned updates equal the distances from the whole source set") {

@@ -93,9 +93,9 @@ private:
     std::vector<int> start_;           // corners_ of internal vertex i: [start_[i], start_[i+1])
     struct Corner {            // triangle (v, w, u) seen from v: w is updated, u the other
         int w, u;
-        double vw, uw, vu;     // side lengths
-        double wx, wy;         // w in the plane with v at the origin and u on the +x axis
-    };
+        float vw, vu;          // side lengths (uw is not needed: u's own march offers du + uw)
+        float wx, wy;          // w in the plane with v at the origin and u on the +x axis
+    };                         // 24 bytes: a march mostly waits on loading these
     static double unfold(const Corner& c, double dv, double du);
     std::vector<Corner> corners_;
 };
