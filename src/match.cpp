@@ -137,25 +137,48 @@ double agreement(const std::vector<Triangle>& triangles, const SampleFrames& ft,
 /// Orientation cost of s_i ↔ t_j against the current map: the fraction of s_i's local
 /// triangles (s_i, s_a, s_b) whose images (t_j, t_map(a), t_map(b)) turn the other way about
 /// t_j's normal. `first[i]` indexes s_i's triangles in `triangles` (grouped by i).
+/// With A, B the images of s_a, s_b and p, n the position and normal of t_j, the turning sense
+/// is the sign of ((A − p) × (B − p))·n = (A × B)·n + (B − A)·(p × n): a dot product of a
+/// 6-vector of the triangle with a 6-vector of t_j, so each sample's triangles against every
+/// t_j are one matrix product.
 Eigen::MatrixXd orientationCosts(const std::vector<Triangle>& triangles, const std::vector<std::size_t>& first,
                                  const SampleFrames& ft, const std::vector<int>& map) {
     const Eigen::Index n = Eigen::Index(map.size());
+    Eigen::MatrixXd frame(6, n); // column j: n_j, then p_j × n_j
+    for (Eigen::Index j = 0; j < n; ++j) {
+        const Eigen::Vector3d& p = ft.position[std::size_t(j)];
+        const Eigen::Vector3d& nj = ft.normal[std::size_t(j)];
+        frame.col(j) << nj, p.cross(nj);
+    }
     Eigen::MatrixXd cost = Eigen::MatrixXd::Constant(n, n, 0.5);
+    Eigen::MatrixXd own, side;
     for (Eigen::Index i = 0; i < n; ++i) {
         const std::size_t begin = first[std::size_t(i)], end = first[std::size_t(i) + 1];
         if (begin == end) continue;
+        own.resize(Eigen::Index(end - begin), 6);
+        for (std::size_t t = begin; t < end; ++t) {
+            const Eigen::Vector3d& A = ft.position[std::size_t(map[std::size_t(triangles[t].j)])];
+            const Eigen::Vector3d& B = ft.position[std::size_t(map[std::size_t(triangles[t].k)])];
+            // A positive source triangle is turned where the image's sense is negative: flip
+            // the row of the positive ones, so "turned" is always side > 0.
+            const double sign = triangles[t].positive ? -1.0 : 1.0;
+            own.row(Eigen::Index(t - begin)) << sign * A.cross(B).transpose(), sign * (B - A).transpose();
+        }
+        side.noalias() = own * frame;
+        // Where t_j is A or B itself the image triangle is degenerate: exactly no vote, as the
+        // product form would leave rounding noise there.
+        for (std::size_t t = begin; t < end; ++t) {
+            side(Eigen::Index(t - begin), map[std::size_t(triangles[t].j)]) = 0.0;
+            side(Eigen::Index(t - begin), map[std::size_t(triangles[t].k)]) = 0.0;
+        }
+        const double count = double(end - begin);
         for (Eigen::Index j = 0; j < n; ++j) {
-            const Eigen::Vector3d& p = ft.position[std::size_t(j)];
-            const Eigen::Vector3d& nj = ft.normal[std::size_t(j)];
             double turned = 0.0;
-            for (std::size_t t = begin; t < end; ++t) {
-                const Eigen::Vector3d a = ft.position[std::size_t(map[std::size_t(triangles[t].j)])] - p;
-                const Eigen::Vector3d b = ft.position[std::size_t(map[std::size_t(triangles[t].k)])] - p;
-                const double side = a.cross(b).dot(nj);
-                if (side == 0.0) turned += 0.5;
-                else if ((side > 0.0) != triangles[t].positive) turned += 1.0;
+            for (Eigen::Index t = 0; t < side.rows(); ++t) {
+                const double s = side(t, j);
+                turned += s > 0.0 ? 1.0 : s == 0.0 ? 0.5 : 0.0;
             }
-            cost(i, j) = turned / double(end - begin);
+            cost(i, j) = turned / count;
         }
     }
     return cost;
