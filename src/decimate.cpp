@@ -1,6 +1,8 @@
 // Quadric-error edge collapses onto existing vertices, with the link condition and no flips.
 #include "topomatch/decimate.h"
 
+#include "quad_heap.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -53,50 +55,6 @@ struct Candidate {
     }
 };
 
-/// A 4-ary min-heap of candidates: 16-byte entries and shallow sift-downs. Sifting through
-/// the queue is most of decimate()'s time: it holds every edge in both directions and a new
-/// pair of candidates for each edge at a collapsed-into vertex, and 92% of what it hands out
-/// is out of date (51K-vertex surface to 11.2K: 569K pops, 523K stale, up to 483K queued).
-class CandidateHeap {
-public:
-    bool empty() const { return heap_.empty(); }
-    void reserve(std::size_t n) { heap_.reserve(n); }
-    void push(const Candidate& c) {
-        std::size_t i = heap_.size();
-        heap_.push_back(c);
-        while (i > 0) {
-            const std::size_t parent = (i - 1) / 4;
-            if (!(c < heap_[parent])) break;
-            heap_[i] = heap_[parent];
-            i = parent;
-        }
-        heap_[i] = c;
-    }
-    Candidate pop() {
-        const Candidate top = heap_.front(), last = heap_.back();
-        heap_.pop_back();
-        const std::size_t n = heap_.size();
-        if (n > 0) {
-            std::size_t i = 0;
-            for (;;) {
-                const std::size_t first = 4 * i + 1;
-                if (first >= n) break;
-                std::size_t best = first;
-                for (std::size_t c = first + 1; c < std::min(first + 4, n); ++c)
-                    if (heap_[c] < heap_[best]) best = c;
-                if (!(heap_[best] < last)) break;
-                heap_[i] = heap_[best];
-                i = best;
-            }
-            heap_[i] = last;
-        }
-        return top;
-    }
-
-private:
-    std::vector<Candidate> heap_;
-};
-
 } // namespace
 
 Decimation decimate(const Mesh& mesh, std::size_t targetVertices) {
@@ -141,7 +99,11 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices) {
         for (int v : t) Q[std::size_t(v)].addPlane(nrm, -nrm.dot(P[t[0]]), 0.5 * len);
     }
     std::vector<int> parent(n, -1);
-    CandidateHeap heap;
+    // Sifting through this queue is most of decimate()'s time: it holds every edge in both
+    // directions and a new pair of candidates for each edge at a collapsed-into vertex, and
+    // 92% of what it hands out is out of date (a 51K-vertex surface to 11.2K: 569K pops, 523K
+    // stale, up to 483K queued), hence 16-byte candidates in a 4-ary heap.
+    QuadHeap<Candidate> heap;
     heap.reserve(8 * n);
 
     std::vector<int> ring, ringB;

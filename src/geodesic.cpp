@@ -1,6 +1,8 @@
 // Fast marching on triangle meshes with planar unfolding, and edge Dijkstra for comparison.
 #include "topomatch/geodesic.h"
 
+#include "quad_heap.h"
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -24,7 +26,7 @@ struct GeodesicSolver::Scratch {
         unsigned seen = 0, done = 0; // generation stamps: valid / accepted in this query
     };
     std::vector<State> state;
-    std::vector<std::uint64_t> heap; // 4-ary min-heap of (float distance bits, vertex)
+    QuadHeap<std::uint64_t> heap; // (float distance bits, vertex)
     unsigned gen = 0;
     void begin(std::size_t n) {
         if (state.size() != n) state.assign(n, State{}), gen = 0;
@@ -42,39 +44,10 @@ struct GeodesicSolver::Scratch {
         const float f = float(d);
         std::uint32_t bits;
         std::memcpy(&bits, &f, sizeof bits);
-        const std::uint64_t key = (std::uint64_t(bits) << 32) | std::uint32_t(v);
-        std::size_t i = heap.size();
-        heap.push_back(key);
-        while (i > 0) {
-            const std::size_t parent = (i - 1) / 4;
-            if (heap[parent] <= key) break;
-            heap[i] = heap[parent];
-            i = parent;
-        }
-        heap[i] = key;
+        heap.push((std::uint64_t(bits) << 32) | std::uint32_t(v));
     }
-    int top() const { return int(heap.front() & 0xffffffffu); }
-    int pop() {
-        const std::uint64_t top = heap.front(), last = heap.back();
-        heap.pop_back();
-        const std::size_t n = heap.size();
-        if (n > 0) {
-            std::size_t i = 0;
-            for (;;) {
-                const std::size_t first = 4 * i + 1;
-                if (first >= n) break;
-                std::size_t best = first;
-                const std::size_t end = std::min(first + 4, n);
-                for (std::size_t c = first + 1; c < end; ++c)
-                    if (heap[c] < heap[best]) best = c;
-                if (heap[best] >= last) break;
-                heap[i] = heap[best];
-                i = best;
-            }
-            heap[i] = last;
-        }
-        return int(top & 0xffffffffu);
-    }
+    int top() const { return int(heap.top() & 0xffffffffu); }
+    int pop() { return int(heap.pop() & 0xffffffffu); }
 };
 
 GeodesicSolver::Scratch& GeodesicSolver::localScratch() {
