@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <numeric>
 #include <vector>
 
@@ -45,13 +46,19 @@ Decimation unchanged(const Mesh& mesh) {
 }
 
 /// A collapse of `from` onto `to` at quadric cost `cost`; ordered by cost, then the vertices.
+/// An edge is queued once, in its cheaper direction, and `deferred` says that the other
+/// direction is due when this one comes up: its key is never smaller, so queueing it then
+/// hands out the same sequence as queueing both at once, from a queue half the size.
 struct Candidate {
     double cost;
-    int from, to;
+    int from;
+    std::uint32_t bits; // `to`, and `deferred` in the high bit
+    int to() const { return int(bits & 0x7fffffffu); }
+    bool deferred() const { return (bits >> 31) != 0; }
     bool operator<(const Candidate& o) const {
         if (cost != o.cost) return cost < o.cost;
         if (from != o.from) return from < o.from;
-        return to < o.to;
+        return to() < o.to();
     }
 };
 
@@ -99,10 +106,9 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices) {
         for (int v : t) Q[std::size_t(v)].addPlane(nrm, -nrm.dot(P[t[0]]), 0.5 * len);
     }
     std::vector<int> parent(n, -1);
-    // Sifting through this queue is most of decimate()'s time: it holds every edge in both
-    // directions and a new pair of candidates for each edge at a collapsed-into vertex, and
-    // 92% of what it hands out is out of date (a 51K-vertex surface to 11.2K: 569K pops, 523K
-    // stale, up to 483K queued), hence 16-byte candidates in a 4-ary heap.
+    // Sifting through this queue is most of decimate()'s time: it holds every edge and queues
+    // the edges at a collapsed-into vertex again, and most of what it hands out is out of date,
+    // hence 16-byte candidates, one per edge, in a 4-ary heap.
     QuadHeap<Candidate> heap;
     heap.reserve(8 * n);
 
@@ -122,23 +128,33 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices) {
         q.add(Q[std::size_t(to)]);
         return q.at(P[std::size_t(to)]);
     };
-    const auto push = [&](int from, int to) {
-        if (!boundary[std::size_t(from)]) heap.push({cost(from, to), from, to});
+    // Both directions of edge uv (a boundary vertex is never moved), the cheaper one queued.
+    const auto push = [&](int u, int v) {
+        bool uv = !boundary[std::size_t(u)], vu = !boundary[std::size_t(v)];
+        if (!uv && !vu) return;
+        Candidate a{uv ? cost(u, v) : 0.0, u, std::uint32_t(v)}, b{vu ? cost(v, u) : 0.0, v, std::uint32_t(u)};
+        if (!uv || (vu && b < a)) std::swap(a, b), std::swap(uv, vu);
+        if (vu) a.bits |= 0x80000000u;
+        heap.push(a);
     };
     for (int v = 0; v < int(n); ++v) {
         neighbours(v, ring);
-        for (int w : ring) push(v, w);
+        for (int w : ring)
+            if (w > v) push(v, w);
     }
 
     std::size_t remaining = n;
     std::vector<int> common;
     while (remaining > targetVertices && !heap.empty()) {
         const Candidate c = heap.pop();
-        const int a = c.from, b = c.to;
+        const int a = c.from, b = c.to();
         // A candidate is out of date when a collapse into one of its vertices changed the
-        // quadrics since: its cost is no longer the current one. (One whose cost came out the
-        // same is the twin of the current candidate, which has the same key.)
+        // quadrics since: its cost is no longer the current one, and the edge was queued again
+        // then. (One whose cost came out the same is the twin of the current candidate, which
+        // has the same key.) A current one brings its edge's other direction, still at the
+        // cost it had when queued.
         if (!alive[std::size_t(a)] || !alive[std::size_t(b)] || cost(a, b) != c.cost) continue;
+        if (c.deferred()) heap.push({cost(b, a), b, std::uint32_t(a)});
         neighbours(a, ring);
         if (!std::binary_search(ring.begin(), ring.end(), b)) continue;
         neighbours(b, ringB);
@@ -192,10 +208,7 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices) {
         // Only b's quadric changed (no vertex moves), so only the edges at b get new costs;
         // the others stay valid in the queue and are checked again when they come up.
         neighbours(b, ringB);
-        for (int w : ringB) {
-            push(w, b);
-            push(b, w);
-        }
+        for (int w : ringB) push(w, b);
     }
 
     Decimation d;
