@@ -144,11 +144,16 @@ double agreement(const std::vector<Triangle>& triangles, const SampleFrames& ft,
 Eigen::MatrixXd orientationCosts(const std::vector<Triangle>& triangles, const std::vector<std::size_t>& first,
                                  const SampleFrames& ft, const std::vector<int>& map) {
     const Eigen::Index n = Eigen::Index(map.size());
+    // Positions about the samples' centroid: the two terms are each of the size |A||B|, which
+    // far from the origin would drown their difference.
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const auto& p : ft.position) centre += p;
+    centre /= double(std::max<std::size_t>(1, ft.position.size()));
+    const auto at = [&](int j) -> Eigen::Vector3d { return ft.position[std::size_t(j)] - centre; };
     Eigen::MatrixXd frame(6, n); // column j: n_j, then p_j × n_j
     for (Eigen::Index j = 0; j < n; ++j) {
-        const Eigen::Vector3d& p = ft.position[std::size_t(j)];
         const Eigen::Vector3d& nj = ft.normal[std::size_t(j)];
-        frame.col(j) << nj, p.cross(nj);
+        frame.col(j) << nj, at(int(j)).cross(nj);
     }
     Eigen::MatrixXd cost = Eigen::MatrixXd::Constant(n, n, 0.5);
     Eigen::MatrixXd own, side;
@@ -157,8 +162,7 @@ Eigen::MatrixXd orientationCosts(const std::vector<Triangle>& triangles, const s
         if (begin == end) continue;
         own.resize(Eigen::Index(end - begin), 6);
         for (std::size_t t = begin; t < end; ++t) {
-            const Eigen::Vector3d& A = ft.position[std::size_t(map[std::size_t(triangles[t].j)])];
-            const Eigen::Vector3d& B = ft.position[std::size_t(map[std::size_t(triangles[t].k)])];
+            const Eigen::Vector3d A = at(map[std::size_t(triangles[t].j)]), B = at(map[std::size_t(triangles[t].k)]);
             // A positive source triangle is turned where the image's sense is negative: flip
             // the row of the positive ones, so "turned" is always side > 0.
             const double sign = triangles[t].positive ? -1.0 : 1.0;
