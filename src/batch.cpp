@@ -51,7 +51,10 @@ std::string stem(const std::string& p) { return fs::path(p).stem().string(); }
 std::string fingerprint(const BatchPair& p, const MethodOptions& o, std::size_t evalVertices) {
     std::ostringstream s;
     s.precision(17);
-    s << "v1 side=" << int(o.side) << " policy=" << int(o.policy) << " voxels=" << o.voxels
+    s << "v1 side=" << int(o.side) << " policy=" << int(o.policy);
+    if (o.level_choice == LevelChoice::Consensus) // absent for the default: older records stay valid
+        s << " choice=consensus:" << o.consensus_levels << ":" << o.consensus_spacing;
+    s << " voxels=" << o.voxels
       << " outer_voxels=" << o.outer_voxels << " padding=" << o.padding << " step=" << o.step
       << " tol=" << o.tolerance << " samples=" << o.match.samples << " distance=" << int(o.match.distance)
       << " eigenpairs=" << o.match.eigenpairs << " vps=" << o.match.vertices_per_sample

@@ -16,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 namespace fs = std::filesystem;
@@ -243,6 +244,72 @@ void addSeconds(std::vector<std::pair<std::string, double>>& seconds, const std:
 }
 } // namespace
 
+LevelChoice parseLevelChoice(const std::string& name) {
+    if (name == "first") return LevelChoice::First;
+    if (name == "consensus") return LevelChoice::Consensus;
+    throw InputError("--level-choice: " + name + " is not first or consensus");
+}
+
+namespace {
+/// One level matched: its surfaces, the EM's match, and the matched samples carried to the
+/// input meshes by closest vertices (in sample order, repeats kept).
+struct LevelTrial {
+    std::size_t source = 0, target = 0; ///< level indices
+    Mesh source_surface, target_surface;
+    Match match;
+    std::vector<int> source_anchors, target_anchors;
+};
+
+LevelTrial matchLevel(const Field& sourceField, const Field& targetField, const std::vector<LevelInfo>& sourceLevels,
+                      const std::vector<LevelInfo>& targetLevels, std::size_t si, std::size_t ti, const Mesh& source,
+                      const Mesh& target, const MatchOptions& options) {
+    LevelTrial trial;
+    trial.source = si;
+    trial.target = ti;
+    tbb::parallel_invoke([&] { trial.source_surface = extractLevel(sourceField, sourceLevels[si].t); },
+                         [&] { trial.target_surface = extractLevel(targetField, targetLevels[ti].t); });
+    trial.match = matchMeshes(trial.source_surface, trial.target_surface, options);
+    std::vector<int> images;
+    for (int k : trial.match.sample_map) images.push_back(trial.match.target_samples[std::size_t(k)]);
+    tbb::parallel_invoke(
+        [&] { trial.source_anchors = closestVertices(trial.source_surface, trial.match.source_samples, source); },
+        [&] { trial.target_anchors = closestVertices(trial.target_surface, images, target); });
+    return trial;
+}
+
+/// For each trial, the summed disagreement of its map with every other trial's: on about 200
+/// source vertices (every n/200-th), each map sends a vertex where its nearest anchor goes, and
+/// two maps disagree by the mean distance between those target points, over the target's
+/// bounding-box diagonal.
+std::vector<double> disagreements(const std::vector<LevelTrial>& trials, const Mesh& source, const Mesh& target) {
+    const std::size_t n = source.vertices.size(), stride = std::max<std::size_t>(1, n / 200);
+    std::vector<std::vector<Eigen::Vector3d>> images(trials.size());
+    for (std::size_t c = 0; c < trials.size(); ++c)
+        for (std::size_t v = 0; v < n; v += stride) {
+            const auto& anchors = trials[c].source_anchors;
+            std::size_t best = 0;
+            double bestD = std::numeric_limits<double>::infinity();
+            for (std::size_t k = 0; k < anchors.size(); ++k) {
+                const double d = (source.vertices[std::size_t(anchors[k])] - source.vertices[v]).squaredNorm();
+                if (d < bestD) bestD = d, best = k;
+            }
+            images[c].push_back(target.vertices[std::size_t(trials[c].target_anchors[best])]);
+        }
+    const auto [lo, hi] = bounds(target);
+    const double diagonal = std::max((hi - lo).norm(), 1e-300);
+    std::vector<double> total(trials.size(), 0.0);
+    for (std::size_t a = 0; a < trials.size(); ++a)
+        for (std::size_t b = a + 1; b < trials.size(); ++b) {
+            double sum = 0.0;
+            for (std::size_t p = 0; p < images[a].size(); ++p) sum += (images[a][p] - images[b][p]).norm();
+            const double d = sum / double(std::max<std::size_t>(1, images[a].size())) / diagonal;
+            total[a] += d;
+            total[b] += d;
+        }
+    return total;
+}
+} // namespace
+
 MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOptions& options, SweepCache* cache) {
     SweepCache local;
     SweepCache& store = cache ? *cache : local;
@@ -361,27 +428,72 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
         return r;
     }
 
-    stage("extract level surfaces");
-    auto start = Clock::now();
-    tbb::parallel_invoke([&] { r.source_surface = extractLevel(chosen->first.field, r.levels.source_t); },
-                         [&] { r.target_surface = extractLevel(chosen->second.field, r.levels.target_t); });
-    addSeconds(r.seconds, "extract", since(start));
+    // The levels to match: the selected pair, and with consensus (one t for both shapes) the
+    // deeper ones of the same genus every consensus_spacing.
+    std::vector<std::pair<std::size_t, std::size_t>> picks{{r.levels.source, r.levels.target}};
+    const bool consensus = options.level_choice == LevelChoice::Consensus && options.policy == LevelPolicy::Same &&
+                           r.levels.source == r.levels.target && options.consensus_levels > 1;
+    if (consensus) {
+        const std::size_t stride = std::max<std::size_t>(1, std::size_t(std::lround(options.consensus_spacing / options.step)));
+        const std::size_t need = std::min(total, r.levels.source + stride * std::size_t(options.consensus_levels - 1) + 1);
+        if (std::min(chosen->first.levels.size(), chosen->second.levels.size()) < need) {
+            stage(std::string(sideName(side)) + " levels to " + std::to_string(need - 1));
+            const auto start = Clock::now();
+            chosen->first.levels = store.levels(source, side, options, need);
+            chosen->second.levels = store.levels(target, side, options, need);
+            addSeconds(r.seconds, std::string(sideName(side)) + " levels", since(start));
+            r.source_levels = chosen->first.levels;
+            r.target_levels = chosen->second.levels;
+        }
+        const auto& A = chosen->first.levels;
+        const auto& B = chosen->second.levels;
+        for (std::size_t i = r.levels.source + stride; i < std::min(A.size(), B.size()) &&
+                                                       picks.size() < std::size_t(options.consensus_levels);
+             i += stride)
+            if (A[i].manifold && B[i].manifold && A[i].genus == r.levels.genus && B[i].genus == r.levels.genus &&
+                A[i].vertices >= minVertices && B[i].vertices >= minVertices)
+                picks.emplace_back(i, i);
+    }
 
-    stage("match");
-    start = Clock::now();
-    r.surface_match = matchMeshes(r.source_surface, r.target_surface, surfaceOptions);
+    stage(picks.size() > 1 ? "match " + std::to_string(picks.size()) + " levels" : std::string("match"));
+    auto start = Clock::now();
+    std::vector<LevelTrial> trials(picks.size());
+    for (std::size_t c = 0; c < picks.size(); ++c)
+        trials[c] = matchLevel(chosen->first.field, chosen->second.field, chosen->first.levels, chosen->second.levels,
+                               picks[c].first, picks[c].second, source, target, surfaceOptions);
+    std::size_t pick = 0;
+    if (trials.size() > 1) {
+        r.level_choice = "consensus";
+        // The first level's map stands unless it is the odd one out: it disagrees with the
+        // others more than kOutlier times as much as the median level does. Then the level
+        // that disagrees least takes its place (ties: the shallower).
+        const std::vector<double> spread = disagreements(trials, source, target);
+        std::size_t medoid = 0;
+        for (std::size_t c = 0; c < trials.size(); ++c) {
+            r.level_candidates.push_back({chosen->first.levels[trials[c].source].t, trials[c].match.d_iso, spread[c]});
+            if (spread[c] < spread[medoid]) medoid = c;
+        }
+        std::vector<double> others(spread.begin() + 1, spread.end());
+        std::nth_element(others.begin(), others.begin() + std::ptrdiff_t(others.size() / 2), others.end());
+        constexpr double kOutlier = 1.5;
+        if (spread[0] > kOutlier * others[others.size() / 2]) pick = medoid;
+    }
+    LevelTrial& best = trials[pick];
+    r.levels.source = best.source;
+    r.levels.target = best.target;
+    r.levels.source_t = chosen->first.levels[best.source].t;
+    r.levels.target_t = chosen->second.levels[best.target].t;
+    r.source_surface = std::move(best.source_surface);
+    r.target_surface = std::move(best.target_surface);
+    r.surface_match = std::move(best.match);
     addSeconds(r.seconds, "match", since(start));
 
     // The paper's transfer: each matched sample goes to its closest input vertex. Two samples
     // landing on one input vertex keep the first pair only.
     stage("transfer");
     start = Clock::now();
-    const Match& m = r.surface_match;
-    std::vector<int> images;
-    for (int k : m.sample_map) images.push_back(m.target_samples[std::size_t(k)]);
-    std::vector<int> sa, ta;
-    tbb::parallel_invoke([&] { sa = closestVertices(r.source_surface, m.source_samples, source); },
-                         [&] { ta = closestVertices(r.target_surface, images, target); });
+    const std::vector<int>& sa = best.source_anchors;
+    const std::vector<int>& ta = best.target_anchors;
     std::vector<char> usedS(source.vertices.size(), 0), usedT(target.vertices.size(), 0);
     for (std::size_t k = 0; k < sa.size(); ++k) {
         if (usedS[std::size_t(sa[k])] || usedT[std::size_t(ta[k])]) continue;

@@ -9,6 +9,7 @@
 #include <doctest/doctest.h>
 
 #include <array>
+#include <cmath>
 #include <filesystem>
 
 using namespace topomatch;
@@ -117,6 +118,41 @@ TEST_CASE("glued hands: deflation frees the arms, and the map keeps every part o
     const double baseline = partAgreement(glued, free, b.dense, true, false);
     MESSAGE("baseline part agreement " << baseline); // measured 0.12
     CHECK(baseline < agree - 0.2);
+}
+
+TEST_CASE("levels by consensus: several levels of the first genus matched, the first kept unless outvoted") {
+    const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
+    const MethodResult first = matchShapes(glued, free, small());
+    MethodOptions o = small();
+    o.level_choice = LevelChoice::Consensus;
+    const MethodResult r = matchShapes(glued, free, o);
+    REQUIRE(r.found);
+    CHECK(first.level_choice == "first");
+    CHECK(first.level_candidates.empty());
+    CHECK(r.level_choice == "consensus");
+    REQUIRE(r.level_candidates.size() >= 2);
+    CHECK(r.level_candidates.size() <= 8);
+    CHECK(r.level_candidates[0].t == doctest::Approx(first.levels.source_t));
+    bool chosenIsCandidate = false;
+    for (std::size_t c = 0; c < r.level_candidates.size(); ++c) {
+        const double t = r.level_candidates[c].t;
+        if (c > 0) CHECK(t == doctest::Approx(r.level_candidates[c - 1].t + 0.04).epsilon(1e-6));
+        const std::size_t i = std::size_t(std::lround(t / o.step));
+        CHECK(r.source_levels[i].genus == 0);
+        CHECK(r.target_levels[i].genus == 0);
+        CHECK(r.level_candidates[c].disagreement >= 0.0);
+        chosenIsCandidate |= std::abs(t - r.levels.source_t) < 1e-9;
+    }
+    CHECK(chosenIsCandidate);
+    CHECK(r.levels.source_t == r.levels.target_t);
+    checkMap(r, glued, free);
+    const double agree = partAgreement(glued, free, r.dense, true, false);
+    MESSAGE("consensus: level " << r.levels.source_t << " of " << r.level_candidates.size() << ", part agreement "
+                                << agree);
+    CHECK(agree > 0.75);
+    // Kept the first level: then the whole result is the first choice's.
+    if (r.levels.source == first.levels.source) CHECK(r.dense == first.dense);
+    CHECK_THROWS_AS(parseLevelChoice("deepest"), InputError);
 }
 
 TEST_CASE("a ring cut open: inflation rejoins it, and rings of equal genus are matched as they are") {

@@ -10,6 +10,8 @@
 // ones only when the genera at t = 0 differ); Inner/Outer force a side; None matches the
 // input meshes directly (the baselines). Shapes whose surfaces have equal genus at t = 0 are
 // matched as they are. When no comparable levels exist the result has found = false.
+// LevelChoice::Consensus (an option; First is DESIGN §3) matches several levels of the
+// selected genus and keeps the first unless its map is outvoted by the others'.
 //
 // Fields and their level tables are cached by mesh content and options in a SweepCache
 // (in memory, and as FIELD.vdb + .levels files in a directory when one is given), so that a
@@ -37,12 +39,25 @@ namespace topomatch {
 
 enum class SideMode { Auto, Inner, Outer, None };
 
+/// Which of the comparable levels is matched. First: DESIGN §3, the smallest t of the
+/// smallest common genus. Consensus: the EM runs on several levels of that genus (the first
+/// and every `consensus_spacing` deeper, up to `consensus_levels` of them), each sample map is
+/// carried to the input meshes, and the level whose map agrees best with the others wins: a
+/// level where the EM took a near-isometric flip is outvoted by those where it did not.
+enum class LevelChoice { First, Consensus };
+
+/// "first"/"consensus" → LevelChoice; throws InputError otherwise.
+LevelChoice parseLevelChoice(const std::string& name);
+
 /// "auto"/"inner"/"outer"/"none" → SideMode; throws InputError otherwise.
 SideMode parseSideMode(const std::string& name);
 
 struct MethodOptions {
     SideMode side = SideMode::Auto;
     LevelPolicy policy = LevelPolicy::Same;
+    LevelChoice level_choice = LevelChoice::First;
+    int consensus_levels = 8;           ///< levels matched at most, the first included
+    double consensus_spacing = 0.04;    ///< in t between them
     std::size_t voxels = 500000;        ///< inner side: interior voxels (the paper's size)
     /// Outer side: voxels of the padded box. The exterior of a human fills ~90% of its box, so
     /// the inner side's voxel size would give 50M voxels there; 1M bridges the cuts tried.
@@ -92,11 +107,20 @@ private:
 /// Cache key of a mesh's field on one side under these options (hex digest).
 std::string sweepKey(const Mesh& mesh, Side side, const MethodOptions& options);
 
+/// A level matched when choosing by consensus.
+struct LevelCandidate {
+    double t = 0.0;
+    double d_iso = 0.0;     ///< of its EM match
+    double disagreement = 0.0; ///< summed mean distance of its map to the others' (target diagonals)
+};
+
 struct MethodResult {
     bool found = false;               ///< false: no comparable levels on the chosen side
     std::string side = "none";        ///< "inner", "outer" or "none" (input meshes as they are)
     std::string side_reason;          ///< why that side (one sentence)
     LevelPair levels;                 ///< the selection (t = 0 on both when side is none)
+    std::string level_choice = "first"; ///< "first" or "consensus" (how `levels` was picked)
+    std::vector<LevelCandidate> level_candidates; ///< consensus: every level matched, by t
     int source_genus_at_zero = -1, target_genus_at_zero = -1;
     std::vector<LevelInfo> source_levels, target_levels; ///< level tables of the chosen side
     std::vector<ShapeSweep> sweeps;   ///< every field used or consulted (field grids dropped)

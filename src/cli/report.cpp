@@ -47,6 +47,13 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
     j["side_reason"] = r.side_reason;
     j["distance"] = distance;
     j["level"] = {{"source", r.levels.source_t}, {"target", r.levels.target_t}};
+    j["level_choice"] = r.level_choice;
+    if (!r.level_candidates.empty()) {
+        Json c = Json::array();
+        for (const auto& l : r.level_candidates)
+            c.push_back({{"t", l.t}, {"D_iso", l.d_iso}, {"disagreement", l.disagreement}});
+        j["level_candidates"] = c;
+    }
     j["genus"] = r.levels.genus;
     j["genus_at_zero"] = {{"source", r.source_genus_at_zero}, {"target", r.target_genus_at_zero}};
     j["surfaces"] = {{"source_vertices", r.source_surface.vertices.size()},
