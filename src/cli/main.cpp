@@ -58,7 +58,7 @@ struct LevelsArgs {
 
 struct MatchArgs {
     std::string source, target, output, side = "auto", distance = "geodesic", cache, levelPolicy = "same", levelChoice = "first", outDir;
-    int samples = 0, eigenpairs = 100, verticesPerSample = 40;
+    int samples = 0, eigenpairs = 100, verticesPerSample = 40, consensusLevels = 8;
     long long voxels = 500000, outerVoxels = 1000000;
     double padding = 0.1, maxMemoryGB = 0.0;
 };
@@ -82,6 +82,7 @@ MethodOptions methodOptions(const MatchArgs& a) {
     o.side = parseSideMode(a.side);
     o.policy = parseLevelPolicy(a.levelPolicy);
     o.level_choice = parseLevelChoice(a.levelChoice);
+    o.consensus_levels = a.consensusLevels;
     o.voxels = std::size_t(a.voxels);
     o.outer_voxels = std::size_t(a.outerVoxels);
     o.padding = a.padding;
@@ -107,9 +108,12 @@ void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
     cmd->add_option("--level-policy", m.levelPolicy, "same (default): one level t for both shapes; any: levels may differ")
         ->check(CLI::IsMember({"same", "any"}));
     cmd->add_option("--level-choice", m.levelChoice,
-                    "first (default): the shallowest comparable level; consensus: match up to 8 levels of that genus "
-                    "0.04 apart and keep the one whose map the others agree with (same level policy only)")
+                    "first (default): the shallowest comparable level; consensus: also match deeper levels of that "
+                    "genus 0.04 apart, and replace the first by the one the others agree with most when the first's "
+                    "map is the odd one out (same level policy only)")
         ->check(CLI::IsMember({"first", "consensus"}));
+    cmd->add_option("--consensus-levels", m.consensusLevels, "consensus: levels matched at most, the first included (default 8)")
+        ->check(CLI::Range(2, 50));
     cmd->add_option("--voxels", m.voxels, "inner fields: interior voxels (default 500000)")
         ->check(CLI::Range(1000LL, 2000000000LL));
     cmd->add_option("--outer-voxels", m.outerVoxels, "outer fields: voxels of the padded box (default 1000000)")
