@@ -251,30 +251,44 @@ LevelChoice parseLevelChoice(const std::string& name) {
 }
 
 namespace {
-/// One level matched: its surfaces, the EM's match, and the matched samples carried to the
-/// input meshes by closest vertices (in sample order, repeats kept).
+/// One level matched: its surfaces, the EM's match, and (once asked for) the matched samples
+/// carried to the input meshes by closest vertices (in sample order, repeats kept).
 struct LevelTrial {
     std::size_t source = 0, target = 0; ///< level indices
     Mesh source_surface, target_surface;
     Match match;
     std::vector<int> source_anchors, target_anchors;
+    double extract_seconds = 0.0, match_seconds = 0.0;
 };
 
+/// Extracts the two level surfaces and matches them (`stage` is told of each step).
 LevelTrial matchLevel(const Field& sourceField, const Field& targetField, const std::vector<LevelInfo>& sourceLevels,
-                      const std::vector<LevelInfo>& targetLevels, std::size_t si, std::size_t ti, const Mesh& source,
-                      const Mesh& target, const MatchOptions& options) {
+                      const std::vector<LevelInfo>& targetLevels, std::size_t si, std::size_t ti,
+                      const MatchOptions& options, const std::function<void(const std::string&)>& stage,
+                      const std::string& which) {
     LevelTrial trial;
     trial.source = si;
     trial.target = ti;
+    stage("extract level surfaces" + which);
+    auto start = Clock::now();
     tbb::parallel_invoke([&] { trial.source_surface = extractLevel(sourceField, sourceLevels[si].t); },
                          [&] { trial.target_surface = extractLevel(targetField, targetLevels[ti].t); });
+    trial.extract_seconds = since(start);
+    stage("match" + which);
+    start = Clock::now();
     trial.match = matchMeshes(trial.source_surface, trial.target_surface, options);
+    trial.match_seconds = since(start);
+    return trial;
+}
+
+/// The paper's transfer of a trial's matched samples: each to its closest input vertex.
+void carryToInputs(LevelTrial& trial, const Mesh& source, const Mesh& target) {
+    if (!trial.source_anchors.empty()) return;
     std::vector<int> images;
     for (int k : trial.match.sample_map) images.push_back(trial.match.target_samples[std::size_t(k)]);
     tbb::parallel_invoke(
         [&] { trial.source_anchors = closestVertices(trial.source_surface, trial.match.source_samples, source); },
         [&] { trial.target_anchors = closestVertices(trial.target_surface, images, target); });
-    return trial;
 }
 
 /// For each trial, the summed disagreement of its map with every other trial's: on about 200
@@ -455,15 +469,22 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
                 picks.emplace_back(i, i);
     }
 
-    stage(picks.size() > 1 ? "match " + std::to_string(picks.size()) + " levels" : std::string("match"));
-    auto start = Clock::now();
     std::vector<LevelTrial> trials(picks.size());
-    for (std::size_t c = 0; c < picks.size(); ++c)
+    for (std::size_t c = 0; c < picks.size(); ++c) {
+        const std::string which = picks.size() > 1 ? " (level " + std::to_string(c + 1) + " of " +
+                                                         std::to_string(picks.size()) + ")"
+                                                   : std::string();
         trials[c] = matchLevel(chosen->first.field, chosen->second.field, chosen->first.levels, chosen->second.levels,
-                               picks[c].first, picks[c].second, source, target, surfaceOptions);
+                               picks[c].first, picks[c].second, surfaceOptions, stage, which);
+        addSeconds(r.seconds, "extract", trials[c].extract_seconds);
+        addSeconds(r.seconds, "match", trials[c].match_seconds);
+    }
     std::size_t pick = 0;
     if (trials.size() > 1) {
         r.level_choice = "consensus";
+        stage("compare the levels' maps");
+        const auto start = Clock::now();
+        for (LevelTrial& trial : trials) carryToInputs(trial, source, target);
         // The first level's map stands unless it is the odd one out: it disagrees with the
         // others more than kOutlier times as much as the median level does. Then the level
         // that disagrees least takes its place (ties: the shallower).
@@ -477,21 +498,22 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
         std::nth_element(others.begin(), others.begin() + std::ptrdiff_t(others.size() / 2), others.end());
         constexpr double kOutlier = 1.5;
         if (spread[0] > kOutlier * others[others.size() / 2]) pick = medoid;
+        addSeconds(r.seconds, "consensus", since(start));
     }
     LevelTrial& best = trials[pick];
     r.levels.source = best.source;
     r.levels.target = best.target;
     r.levels.source_t = chosen->first.levels[best.source].t;
     r.levels.target_t = chosen->second.levels[best.target].t;
-    r.source_surface = std::move(best.source_surface);
-    r.target_surface = std::move(best.target_surface);
-    r.surface_match = std::move(best.match);
-    addSeconds(r.seconds, "match", since(start));
 
     // The paper's transfer: each matched sample goes to its closest input vertex. Two samples
     // landing on one input vertex keep the first pair only.
     stage("transfer");
-    start = Clock::now();
+    auto start = Clock::now();
+    carryToInputs(best, source, target);
+    r.source_surface = std::move(best.source_surface);
+    r.target_surface = std::move(best.target_surface);
+    r.surface_match = std::move(best.match);
     const std::vector<int>& sa = best.source_anchors;
     const std::vector<int>& ta = best.target_anchors;
     std::vector<char> usedS(source.vertices.size(), 0), usedT(target.vertices.size(), 0);
