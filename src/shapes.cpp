@@ -106,6 +106,60 @@ double torusDistance(const Eigen::Vector3d& p, double R, double r) {
 }
 } // namespace
 
+std::vector<Capsule> figureCapsules(bool glued) {
+    using V = Eigen::Vector3d;
+    const double leg = 0.09, arm = 0.07;
+    std::vector<Capsule> c = {
+        {V(0, 0, 0.9), V(0, 0, 1.45), 0.17},   // torso
+        {V(0, 0, 1.6), V(0, 0, 1.65), 0.12},   // head
+        {V(-0.1, 0, 0.9), V(-0.15, 0, 0.0), leg}, // legs
+        {V(0.1, 0, 0.9), V(0.15, 0, 0.0), leg},
+    };
+    if (glued) {
+        c.push_back({V(-0.2, 0, 1.4), V(-0.42, 0, 1.1), arm}); // upper arms
+        c.push_back({V(0.2, 0, 1.4), V(0.42, 0, 1.1), arm});
+        c.push_back({V(-0.42, 0, 1.1), V(-0.2, 0, 0.8), arm}); // forearms onto the hips
+        c.push_back({V(0.42, 0, 1.1), V(0.2, 0, 0.8), arm});
+    } else {
+        c.push_back({V(-0.2, 0, 1.4), V(-0.5, 0, 1.05), arm});
+        c.push_back({V(0.2, 0, 1.4), V(0.5, 0, 1.05), arm});
+        c.push_back({V(-0.5, 0, 1.05), V(-0.55, 0, 0.7), arm});
+        c.push_back({V(0.5, 0, 1.05), V(0.55, 0, 0.7), arm});
+    }
+    c.push_back({V(-0.15, 0, 0.0), V(-0.15, 0.22, 0.0), leg}); // feet, forward, as thick as the legs: they last as long
+    c.push_back({V(0.15, 0, 0.0), V(0.15, 0.22, 0.0), leg});
+    c.push_back({V(0, 0.1, 1.6), V(0, 0.19, 1.58), 0.045}); // nose
+    // A tail. Feet and nose sit on ends that are round about the limb's axis, so a half turn
+    // that also spins them about that axis is still an isometry; a limb on the torso's back,
+    // between the hips, has no place in front to go to.
+    c.push_back({V(0, -0.1, 0.85), V(0, -0.38, 0.5), leg});
+    return c;
+}
+
+FigurePart figurePartOf(const Eigen::Vector3d& p, const std::vector<Capsule>& capsules) {
+    std::size_t best = 0;
+    double bestD = 1e300;
+    for (std::size_t k = 0; k < capsules.size() && k < std::size_t(FigurePartCount); ++k) {
+        const double d = std::abs(capsuleDistance(p, capsules[k]));
+        if (d < bestD) bestD = d, best = k;
+    }
+    return FigurePart(best);
+}
+
+FigurePart mirroredPart(FigurePart part) {
+    switch (part) {
+    case LeftLeg: return RightLeg;
+    case RightLeg: return LeftLeg;
+    case LeftUpperArm: return RightUpperArm;
+    case RightUpperArm: return LeftUpperArm;
+    case LeftForearm: return RightForearm;
+    case RightForearm: return LeftForearm;
+    case LeftFoot: return RightFoot;
+    case RightFoot: return LeftFoot;
+    default: return part;
+    }
+}
+
 Mesh makeCapsuleUnion(const std::vector<Capsule>& caps, double h) {
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
     for (const auto& c : caps) {

@@ -19,57 +19,21 @@ namespace {
 
 const std::string kData = TOPOMATCH_DATA_DIR;
 
-/// The parts both figures of data/ are built from (tools/make_shapes.cpp): torso, head, legs,
-/// upper arms, forearms; in pairs left (x < 0) then right.
-struct Part {
-    V a, b;
-    double r;
-};
-std::vector<Part> parts(bool glued) {
-    std::vector<Part> p = {{V(0, 0, 0.9), V(0, 0, 1.45), 0.17},    {V(0, 0, 1.6), V(0, 0, 1.65), 0.12},
-                           {V(-0.1, 0, 0.9), V(-0.15, 0, 0.0), 0.09}, {V(0.1, 0, 0.9), V(0.15, 0, 0.0), 0.09}};
-    if (glued) {
-        p.push_back({V(-0.2, 0, 1.4), V(-0.42, 0, 1.1), 0.07});
-        p.push_back({V(0.2, 0, 1.4), V(0.42, 0, 1.1), 0.07});
-        p.push_back({V(-0.42, 0, 1.1), V(-0.2, 0, 0.8), 0.07});
-        p.push_back({V(0.42, 0, 1.1), V(0.2, 0, 0.8), 0.07});
-    } else {
-        p.push_back({V(-0.2, 0, 1.4), V(-0.5, 0, 1.05), 0.07});
-        p.push_back({V(0.2, 0, 1.4), V(0.5, 0, 1.05), 0.07});
-        p.push_back({V(-0.5, 0, 1.05), V(-0.55, 0, 0.7), 0.07});
-        p.push_back({V(0.5, 0, 1.05), V(0.55, 0, 0.7), 0.07});
-    }
-    return p;
-}
-
-int partOf(const V& x, const std::vector<Part>& ps) {
-    int best = 0;
-    double bestD = 1e300;
-    for (std::size_t k = 0; k < ps.size(); ++k) {
-        const V ab = ps[k].b - ps[k].a;
-        const double s = std::clamp((x - ps[k].a).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
-        const double d = (x - (ps[k].a + s * ab)).norm() - ps[k].r;
-        if (d < bestD) bestD = d, best = int(k);
-    }
-    return best;
-}
-
-/// Fraction of source vertices on the first `upTo` parts whose image lies on the same part, the
-/// better of the map as it is and with left and right exchanged (the figures are symmetric
-/// under a half turn).
+/// Fraction of source vertices on the parts below `upTo` (FigurePart order: torso, head, legs,
+/// upper arms, forearms, …) whose image lies on the same part of the other figure. The figures
+/// of data/ face +y with their feet and nose, so a half turn, which sends the left arm to the
+/// right one, is no isometry: the map must keep left and right.
 double partAgreement(const Mesh& a, const Mesh& b, const std::vector<int>& map, bool aGlued, bool bGlued,
-                     int upTo = 8) {
-    const auto pa = parts(aGlued), pb = parts(bGlued);
-    const std::array<int, 8> mirror = {0, 1, 3, 2, 5, 4, 7, 6};
-    std::size_t same = 0, mirrored = 0, counted = 0;
+                     int upTo = LeftFoot, bool mirrored = false, int from = Torso) {
+    const auto pa = figureCapsules(aGlued), pb = figureCapsules(bGlued);
+    std::size_t same = 0, counted = 0;
     for (std::size_t v = 0; v < a.vertices.size(); ++v) {
-        const int s = partOf(a.vertices[v], pa), t = partOf(b.vertices[std::size_t(map[v])], pb);
-        if (s >= upTo) continue;
+        const FigurePart s = figurePartOf(a.vertices[v], pa), t = figurePartOf(b.vertices[std::size_t(map[v])], pb);
+        if (s >= upTo || s < from) continue;
         ++counted;
-        same += s == t;
-        mirrored += mirror[std::size_t(s)] == t;
+        same += (mirrored ? mirroredPart(s) : s) == t;
     }
-    return double(std::max(same, mirrored)) / double(std::max<std::size_t>(counted, 1));
+    return double(same) / double(std::max<std::size_t>(counted, 1));
 }
 
 MethodOptions small() {
@@ -103,21 +67,53 @@ TEST_CASE("glued hands: deflation frees the arms, and the map keeps every part o
     CHECK(r.source_levels[r.levels.source - 1].genus > 0); // the smallest such level
     checkMap(r, glued, free);
     CHECK(r.source_samples.size() >= 50); // of 60, after closest-vertex transfer
-    // Measured: 0.82 of all vertices, 0.93 off the forearms. The glued forearms are the thinnest
-    // parts and are nearly deflated away at the selected level, so few samples land on them
-    // and their vertices go to the hips they touched.
+    // Measured: 0.77 of the vertices on the body and limbs, 0.90 off the forearms. The glued
+    // forearms are the thinnest parts and are nearly deflated away at the selected level, so
+    // few samples land on them and their vertices go to the hips they touched.
     const double agree = partAgreement(glued, free, r.dense, true, false);
     MESSAGE("part agreement " << agree << ", off the forearms " << partAgreement(glued, free, r.dense, true, false, 6));
-    CHECK(agree > 0.75);
-    CHECK(partAgreement(glued, free, r.dense, true, false, 6) > 0.9);
+    CHECK(agree > 0.7);
+    CHECK(partAgreement(glued, free, r.dense, true, false, 6) > 0.85);
     // The baseline on the glued inputs: the glued arms confuse it.
     MethodOptions none = small();
     none.side = SideMode::None;
     const MethodResult b = matchShapes(glued, free, none);
     CHECK(b.side == "none");
     const double baseline = partAgreement(glued, free, b.dense, true, false);
-    MESSAGE("baseline part agreement " << baseline); // measured 0.12
-    CHECK(baseline < agree - 0.2);
+    MESSAGE("baseline part agreement " << baseline); // measured 0.65 (the method 0.77)
+    CHECK(baseline < agree - 0.1);
+    // Arms map to arms of the same side: the feet and nose make the half turn no isometry.
+    const double upperArms = partAgreement(glued, free, r.dense, true, false, LeftForearm, false, LeftUpperArm);
+    const double swapped = partAgreement(glued, free, r.dense, true, false, LeftForearm, true, LeftUpperArm);
+    MESSAGE("upper arms on their own side " << upperArms << ", on the other " << swapped); // measured 0.79 and 0
+    CHECK(upperArms > 0.7);
+    CHECK(swapped < 0.05);
+}
+
+TEST_CASE("the demo pair at the defaults: arms map to the arms of the same side") {
+    const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
+    const MethodResult r = matchShapes(glued, free, MethodOptions{});
+    REQUIRE(r.found);
+    CHECK(r.side == "inner");
+    checkMap(r, glued, free);
+    const double all = partAgreement(glued, free, r.dense, true, false);
+    const double upperArms = partAgreement(glued, free, r.dense, true, false, LeftForearm, false, LeftUpperArm);
+    const double swapped = partAgreement(glued, free, r.dense, true, false, LeftForearm, true, LeftUpperArm);
+    const double feet = partAgreement(glued, free, r.dense, true, false, Nose, false, LeftFoot);
+    MESSAGE("parts " << all << ", upper arms " << upperArms << " (other side " << swapped << "), feet " << feet);
+    // The tail's images stay on the back (y < 0): no half turn.
+    const auto capsules = figureCapsules(true);
+    double y = 0.0;
+    int n = 0;
+    for (std::size_t v = 0; v < glued.vertices.size(); ++v)
+        if (figurePartOf(glued.vertices[v], capsules) == Tail) y += free.vertices[std::size_t(r.dense[v])].y(), ++n;
+    MESSAGE("the tail's images: mean y " << y / std::max(n, 1)); // measured −0.28
+    CHECK(y / std::max(n, 1) < -0.15);
+    // Measured: 0.80, 0.88, 0, 0.89.
+    CHECK(all > 0.7);
+    CHECK(upperArms > 0.8);
+    CHECK(swapped < 0.05);
+    CHECK(feet > 0.8);
 }
 
 TEST_CASE("levels by consensus: several levels of the first genus matched, the first kept unless outvoted") {
@@ -149,7 +145,7 @@ TEST_CASE("levels by consensus: several levels of the first genus matched, the f
     const double agree = partAgreement(glued, free, r.dense, true, false);
     MESSAGE("consensus: level " << r.levels.source_t << " of " << r.level_candidates.size() << ", part agreement "
                                 << agree);
-    CHECK(agree > 0.75);
+    CHECK(agree > 0.7);
     // Kept the first level: then the whole result is the first choice's.
     if (r.levels.source == first.levels.source) CHECK(r.dense == first.dense);
     CHECK_THROWS_AS(parseLevelChoice("deepest"), InputError);
@@ -266,7 +262,7 @@ TEST_CASE("tiny, huge and far-away coordinates: the same levels and a map as goo
         const double agree = partAgreement(glued, free, r.dense, true, false);
         MESSAGE(name << ": part agreement " << agree << ", off the forearms "
                        << partAgreement(glued, free, r.dense, true, false, 6));
-        CHECK(agree > 0.75);
-        CHECK(partAgreement(glued, free, r.dense, true, false, 6) > 0.9);
+        CHECK(agree > 0.7);
+        CHECK(partAgreement(glued, free, r.dense, true, false, 6) > 0.85);
     }
 }

@@ -25,6 +25,22 @@ struct Capsule {
     double radius;
 };
 
+/// The project's capsule figure (data/figure_glued.off and figure_free.off), standing along
+/// +z and facing +y: torso, head, legs, upper arms, forearms, feet, a nose and a tail, in the
+/// order of FigurePart (left, x < 0, before right). The tail breaks the front/back symmetry for
+/// geodesic distances too, so that no half turn (orientation kept) maps the figure onto
+/// itself and its left arm cannot pass for its right one.
+/// glued: the forearms bent onto the hips (genus 2); otherwise hanging free (genus 0).
+enum FigurePart { Torso, Head, LeftLeg, RightLeg, LeftUpperArm, RightUpperArm, LeftForearm, RightForearm,
+                  LeftFoot, RightFoot, Nose, Tail, FigurePartCount };
+std::vector<Capsule> figureCapsules(bool glued);
+
+/// The part a point of the figure lies on: the capsule whose surface is nearest.
+FigurePart figurePartOf(const Eigen::Vector3d& p, const std::vector<Capsule>& capsules);
+
+/// The figure's mirror partner of a part (left ↔ right).
+FigurePart mirroredPart(FigurePart part);
+
 /// Surface of the union of capsules, meshed from its signed distance at spacing `h`.
 Mesh makeCapsuleUnion(const std::vector<Capsule>& capsules, double h);
 
