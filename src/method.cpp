@@ -324,6 +324,53 @@ std::vector<double> disagreements(const std::vector<LevelTrial>& trials, const M
 }
 } // namespace
 
+namespace {
+/// Why no comparable levels were found on `side`, and what would work: the other side or the
+/// other level policy where the tables at hand show a pair of comparable levels, and the
+/// matcher on the inputs (--side none) always.
+std::string noLevelsAdvice(const MethodResult& r, const MethodOptions& o, Side side,
+                           const std::pair<ShapeSweep, ShapeSweep>& inner, const std::pair<ShapeSweep, ShapeSweep>& outer,
+                           std::size_t minVertices) {
+    // The genera the selection could use: closed manifold levels large enough for the samples.
+    const auto genera = [&](const std::vector<LevelInfo>& levels) {
+        std::vector<int> g;
+        for (const auto& l : levels)
+            if (l.manifold && l.vertices >= minVertices && (g.empty() || g.back() != l.genus)) g.push_back(l.genus);
+        std::string text;
+        for (int x : g) text += (text.empty() ? "" : ", ") + std::to_string(x);
+        return text.empty() ? std::string("none") : text;
+    };
+    std::string why = "the source's level surfaces have genus " + genera(r.source_levels) + ", the target's " +
+                      genera(r.target_levels) + " (in order of t)";
+    if (o.policy == LevelPolicy::Same) why += ", never equal at the same t";
+    std::vector<std::string> options;
+    const auto describe = [](const LevelPair& p) {
+        char buf[120];
+        if (p.source == p.target)
+            std::snprintf(buf, sizeof buf, "genus %d at t = %.2f", p.genus, p.source_t);
+        else
+            std::snprintf(buf, sizeof buf, "genus %d at t = %.2f / %.2f", p.genus, p.source_t, p.target_t);
+        return std::string(buf);
+    };
+    const Side other = side == Side::Inner ? Side::Outer : Side::Inner;
+    const auto& otherSweeps = other == Side::Inner ? inner : outer;
+    if (!otherSweeps.first.levels.empty() && !otherSweeps.second.levels.empty()) {
+        const LevelPair p = selectLevels(otherSweeps.first.levels, otherSweeps.second.levels, other, o.policy, minVertices);
+        if (p.found) options.push_back(std::string("--side ") + sideName(other) + " finds " + describe(p));
+    }
+    if (o.policy == LevelPolicy::Same) {
+        const LevelPair p = selectLevels(r.source_levels, r.target_levels, side, LevelPolicy::Any, minVertices);
+        if (p.found) options.push_back("--level-policy any finds " + describe(p));
+    }
+    if (options.empty() && (other == Side::Inner ? inner : outer).first.levels.empty())
+        options.push_back(std::string("--side ") + sideName(other) + " may (its fields were not solved)");
+    options.push_back("--side none matches the input meshes as they are");
+    std::string text = why + "; ";
+    for (std::size_t k = 0; k < options.size(); ++k) text += (k ? "; " : "") + options[k];
+    return text;
+}
+} // namespace
+
 MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOptions& options, SweepCache* cache) {
     SweepCache local;
     SweepCache& store = cache ? *cache : local;
@@ -343,8 +390,13 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
         stage(std::string(side == Side::Inner ? "inner" : "outer") + " fields");
         const auto start = Clock::now();
         ShapeSweep a, b;
-        a = store.get(source, side, options);
-        b = store.get(target, side, options);
+        for (int k = 0; k < 2; ++k) try {
+                (k == 0 ? a : b) = store.get(k == 0 ? source : target, side, options);
+            } catch (const ShapeError&) {
+                throw;
+            } catch (const InputError& e) {
+                throw ShapeError(k, e.what());
+            }
         addSeconds(r.seconds, std::string(side == Side::Inner ? "inner" : "outer") + " fields", since(start));
         for (auto [s, who] : {std::pair{&a, "source "}, std::pair{&b, "target "}}) {
             ShapeSweep kept = *s;
@@ -373,6 +425,12 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
         r.dense = r.surface_match.dense;
         return r;
     };
+    // The meshes' own genus, when it is exact: closed manifolds of one piece.
+    const auto meshGenus = [](const Mesh& m) {
+        const Topology t = analyzeTopology(m);
+        return t.closed_manifold && t.components == 1 ? t.genus : -1;
+    };
+    r.input_genus = {meshGenus(source), meshGenus(target)};
     if (options.side == SideMode::None) return asTheyAre("none", "--side none: the matcher on the input meshes");
 
     // Grows both tables of a side in step until the selection is settled: genus 0 on the inner
@@ -396,12 +454,36 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
         }
     };
 
+    // Voxels that glue close parts change the genus at t = 0: say so, with the voxel size.
+    const auto checkGenus = [&](const std::pair<ShapeSweep, ShapeSweep>& sw, Side side) {
+        for (int k = 0; k < 2; ++k) {
+            const int mesh = k == 0 ? r.input_genus.source : r.input_genus.target;
+            const ShapeSweep& s = k == 0 ? sw.first : sw.second;
+            const int voxels = genusAtZero(s.levels);
+            if (mesh < 0 || voxels == mesh) continue;
+            char line[400];
+            const std::size_t count = side == Side::Inner ? options.voxels : options.outer_voxels;
+            std::snprintf(line, sizeof line,
+                          "the %s mesh has genus %d, its %s field's surface at t = 0 %s (voxel size %.3g): %s; "
+                          "--%s %zu (twice the resolution) may keep them apart",
+                          k == 0 ? "source" : "target", mesh, sideName(side),
+                          voxels < 0 ? "is not a closed manifold" : ("genus " + std::to_string(voxels)).c_str(),
+                          s.field.voxel_size,
+                          voxels > mesh ? "close parts are glued at this voxel size"
+                                        : "a thin part or a narrow gap is lost at this voxel size",
+                          side == Side::Inner ? "voxels" : "outer-voxels", 8 * count);
+            r.warnings.push_back(line);
+        }
+    };
+
     std::pair<ShapeSweep, ShapeSweep> inner, outer, *chosen = nullptr;
     Side side = Side::Inner;
     if (options.side == SideMode::Auto || options.side == SideMode::Inner) {
         inner = sweepsOn(Side::Inner);
         r.source_genus_at_zero = genusAtZero(inner.first.levels);
         r.target_genus_at_zero = genusAtZero(inner.second.levels);
+        r.inner_genus_at_zero = {r.source_genus_at_zero, r.target_genus_at_zero};
+        checkGenus(inner, Side::Inner);
     }
     if (options.side == SideMode::Auto) {
         if (equalGenusAtZero(inner.first.levels, inner.second.levels)) {
@@ -409,10 +491,11 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
             r.target_levels = inner.second.levels;
             r.levels.found = true;
             r.levels.genus = r.source_genus_at_zero;
-            return asTheyAre("none", "both surfaces have genus " + std::to_string(r.source_genus_at_zero) +
-                                         " at t = 0: matched as they are");
+            return asTheyAre("none", "at t = 0 the inner fields' surfaces both have genus " +
+                                         std::to_string(r.source_genus_at_zero) + ": matched as they are");
         }
         outer = sweepsOn(Side::Outer);
+        r.outer_genus_at_zero = {genusAtZero(outer.first.levels), genusAtZero(outer.second.levels)};
         settle(Side::Outer, outer);
         const SideChoice c = chooseSide(inner.first.levels, inner.second.levels, outer.first.levels,
                                         outer.second.levels, options.policy, minVertices);
@@ -422,7 +505,10 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
         r.levels = settle(side, *chosen);
     } else {
         side = options.side == SideMode::Inner ? Side::Inner : Side::Outer;
-        if (side == Side::Outer) outer = sweepsOn(Side::Outer);
+        if (side == Side::Outer) {
+            outer = sweepsOn(Side::Outer);
+            r.outer_genus_at_zero = {genusAtZero(outer.first.levels), genusAtZero(outer.second.levels)};
+        }
         chosen = side == Side::Inner ? &inner : &outer;
         r.levels = settle(side, *chosen);
         r.side_reason = std::string("--side ") + sideName(side) + " given";
@@ -432,7 +518,10 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
     r.target_genus_at_zero = genusAtZero(chosen->second.levels);
     r.source_levels = chosen->first.levels;
     r.target_levels = chosen->second.levels;
-    if (!r.levels.found) return r;
+    if (!r.levels.found) {
+        r.suggestion = noLevelsAdvice(r, options, side, inner, outer, minVertices);
+        return r;
+    }
     r.found = true;
     if (r.levels.source == 0 && r.levels.target == 0) {
         const LevelPair keep = r.levels;

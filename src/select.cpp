@@ -60,24 +60,28 @@ SideChoice chooseSide(const std::vector<LevelInfo>& sourceInner, const std::vect
                       const std::vector<LevelInfo>& sourceOuter, const std::vector<LevelInfo>& targetOuter,
                       LevelPolicy policy, std::size_t minVertices) {
     SideChoice c;
-    const int hi = std::max(genusAtZero(sourceOuter), genusAtZero(targetOuter));
+    const int gs = genusAtZero(sourceOuter), gt = genusAtZero(targetOuter);
+    const int hi = std::max(gs, gt);
+    // Every genus the reason names says which fields it was seen on.
+    const auto g = [](int x) { return x < 0 ? std::string("no closed surface") : "genus " + std::to_string(x); };
+    const std::string seen = "at t = 0 the inner fields give " + g(genusAtZero(sourceInner)) + " (source) and " +
+                             g(genusAtZero(targetInner)) + " (target), the outer fields " +
+                             (gs == gt ? g(gs) + " on both" : g(gs) + " and " + g(gt));
     const LevelPair outer = selectLevels(sourceOuter, targetOuter, Side::Outer, policy, minVertices);
-    if (outer.found && outer.genus == hi && hi > 0 && genusAtZero(sourceOuter) != genusAtZero(targetOuter)) {
+    if (outer.found && outer.genus == hi && hi > 0 && gs != gt) {
         c.side = Side::Outer;
         c.levels = outer;
-        c.reason = "inflation brings both shapes to genus " + std::to_string(hi) +
-                   ", the higher genus at t = 0 (a cut part rejoins)";
+        c.reason = seen + "; inflation brings both shapes to genus " + std::to_string(hi) +
+                   ", the higher of the outer fields' (a cut part rejoins)";
         return c;
     }
     c.side = Side::Inner;
     c.levels = selectLevels(sourceInner, targetInner, Side::Inner, policy, minVertices);
-    const int gs = genusAtZero(sourceOuter), gt = genusAtZero(targetOuter);
     if (gs == gt)
-        c.reason = "the outer fields see genus " + std::to_string(gs) +
-                   " on both shapes at t = 0, so no cut is to be rejoined: deflation separates glued parts";
+        c.reason = seen + ", so no cut is to be rejoined: deflation separates glued parts";
     else
-        c.reason = "inflation does not bring both shapes to genus " + std::to_string(hi) +
-                   ", the higher genus at t = 0, so deflation separates glued parts";
+        c.reason = seen + "; inflation does not bring both shapes to genus " + std::to_string(hi) +
+                   ", the higher of the outer fields', so deflation separates glued parts";
     return c;
 }
 

@@ -23,6 +23,7 @@
 #pragma once
 
 #include "topomatch/field.h"
+#include "topomatch/io.h"
 #include "topomatch/levels.h"
 #include "topomatch/match.h"
 #include "topomatch/select.h"
@@ -45,6 +46,13 @@ enum class SideMode { Auto, Inner, Outer, None };
 /// carried to the input meshes, and the level whose map agrees best with the others wins: a
 /// level where the EM took a near-isometric flip is outvoted by those where it did not.
 enum class LevelChoice { First, Consensus };
+
+/// Bad input traced to one of the two meshes (0: the source, 1: the target), so that callers
+/// that know the files can name the right one ("the mesh encloses no volume").
+struct ShapeError : InputError {
+    ShapeError(int shape_, const std::string& what) : InputError(what), shape(shape_) {}
+    int shape;
+};
 
 /// "first"/"consensus" → LevelChoice; throws InputError otherwise.
 LevelChoice parseLevelChoice(const std::string& name);
@@ -121,7 +129,19 @@ struct MethodResult {
     LevelPair levels;                 ///< the selection (t = 0 on both when side is none)
     std::string level_choice = "first"; ///< "first" or "consensus" (how `levels` was picked)
     std::vector<LevelCandidate> level_candidates; ///< consensus: every level matched, by t
+    /// Genus of the t = 0 surfaces of the chosen side's fields (inner when matched as they are).
     int source_genus_at_zero = -1, target_genus_at_zero = -1;
+    /// Genus at t = 0 on each side whose fields were solved, and the input meshes' own genus
+    /// (when a mesh is a closed manifold of one component); −1: unknown or not a closed manifold.
+    struct Genera {
+        int source = -1, target = -1;
+    };
+    Genera inner_genus_at_zero, outer_genus_at_zero, input_genus;
+    /// Things a user should know, one line each: an input whose genus the voxels changed (close
+    /// parts glued at that voxel size) and what might keep them apart.
+    std::vector<std::string> warnings;
+    /// When nothing was found: why, and what would work (measured where the fields allow).
+    std::string suggestion;
     std::vector<LevelInfo> source_levels, target_levels; ///< level tables of the chosen side
     std::vector<ShapeSweep> sweeps;   ///< every field used or consulted (field grids dropped)
     std::vector<std::string> sweep_names; ///< "source inner", … beside sweeps

@@ -55,7 +55,35 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
         j["level_candidates"] = c;
     }
     j["genus"] = r.levels.genus;
-    j["genus_at_zero"] = {{"source", r.source_genus_at_zero}, {"target", r.target_genus_at_zero}};
+    const auto genera = [](const MethodResult::Genera& g) {
+        const auto one = [](int x) { return x < 0 ? Json(nullptr) : Json(x); };
+        return Json{{"source", one(g.source)}, {"target", one(g.target)}};
+    };
+    // Each side's t = 0 surfaces (null: that side was not solved), and the meshes' own genus.
+    j["genus_at_zero"] = {{"inner", r.inner_genus_at_zero.source < 0 && r.inner_genus_at_zero.target < 0
+                                        ? Json(nullptr)
+                                        : genera(r.inner_genus_at_zero)},
+                          {"outer", r.outer_genus_at_zero.source < 0 && r.outer_genus_at_zero.target < 0
+                                        ? Json(nullptr)
+                                        : genera(r.outer_genus_at_zero)}};
+    j["input_genus"] = genera(r.input_genus);
+    j["warnings"] = r.warnings;
+    if (!r.found) {
+        j["found"] = false;
+        j["suggestion"] = r.suggestion;
+    }
+    // The chosen side's level tables as far as they were computed.
+    const auto table = [](const std::vector<LevelInfo>& levels) {
+        Json rows = Json::array();
+        for (const auto& l : levels)
+            rows.push_back({{"t", l.t},
+                            {"vertices", l.vertices},
+                            {"components", l.components},
+                            {"manifold", l.manifold},
+                            {"genus", l.manifold ? Json(l.genus) : Json(nullptr)}});
+        return rows;
+    };
+    j["level_tables"] = {{"source", table(r.source_levels)}, {"target", table(r.target_levels)}};
     j["surfaces"] = {{"source_vertices", r.source_surface.vertices.size()},
                      {"target_vertices", r.target_surface.vertices.size()}};
     Json fields = Json::array();
