@@ -166,9 +166,11 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
             rec.samples = r.surface_match.source_samples.size();
             rec.sparse_pairs = r.source_samples.size();
             rec.d_iso = r.surface_match.d_iso;
-            writeMethodMaps(mapPath, r,
-                            {"topomatch batch " + p.name + ": " + p.source + " -> " + p.target, describeResult(r),
-                             "source_vertex target_vertex (0-based)"});
+            std::vector<std::string> comments = {"topomatch batch " + p.name + ": " + p.source + " -> " + p.target,
+                                                 describeResult(r)};
+            for (const std::string& line : mapMeshComments(p.source, source, p.target, target)) comments.push_back(line);
+            comments.push_back("source_vertex target_vertex (0-based)");
+            writeMethodMaps(mapPath, r, comments);
             if (o.pictures) {
                 const std::string dir = (fs::path(o.out_dir) / p.name).string();
                 fs::create_directories(dir);
@@ -190,6 +192,9 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
                 rec.curve_sym = e.curve_sym;
             }
         }
+    } catch (const ShapeError& e) {
+        rec.status = "error";
+        rec.message = (e.shape == 0 ? p.source : p.target) + ": " + e.what();
     } catch (const std::exception& e) {
         rec.status = "error";
         rec.message = e.what();
@@ -263,6 +268,7 @@ Json summaryJson(const BatchSummary& s) {
 } // namespace
 
 std::vector<BatchPair> readPairs(const std::string& path) {
+    requireInputFile(path, "pairs file");
     std::ifstream in(path);
     if (!in) throw InputError(path + ": cannot open the pairs file");
     const fs::path base = fs::absolute(path).parent_path();
@@ -296,9 +302,41 @@ std::vector<BatchPair> readPairs(const std::string& path) {
     return pairs;
 }
 
+namespace {
+/// Every file a batch may write, and every file it reads: checked against each other before
+/// any pair runs, so that no output replaces an input (a pair named after the pairs file, a
+/// picture folder holding a mesh, …).
+void checkBatchFiles(const std::vector<BatchPair>& pairs, const BatchOptions& o) {
+    const fs::path dir(o.out_dir);
+    std::vector<std::string> outputs = o.extra_outputs, inputs;
+    if (!o.pairs_file.empty()) inputs.push_back(o.pairs_file);
+    outputs.push_back((dir / "summary.tsv").string());
+    outputs.push_back((dir / "summary.json").string());
+    for (const BatchPair& p : pairs) {
+        const std::string map = (dir / (p.name + ".txt")).string();
+        for (const std::string& f : {map, sparseMapPath(map), (dir / (p.name + ".json")).string()}) outputs.push_back(f);
+        if (o.pictures)
+            for (const std::string& f : pictureFiles((dir / p.name).string())) outputs.push_back(f);
+        inputs.push_back(p.source);
+        inputs.push_back(p.target);
+        // The files of a ground-truth spec ("vts:A,B[,PAIRS]", "topkids:DIR" reads files in DIR).
+        const auto colon = p.truth.find(':');
+        if (colon != std::string::npos) {
+            std::istringstream parts(p.truth.substr(colon + 1));
+            for (std::string part; std::getline(parts, part, ',');) inputs.push_back(part);
+        }
+    }
+    checkOutputs(outputs, inputs);
+}
+} // namespace
+
 BatchSummary runBatch(const std::vector<BatchPair>& pairs, const BatchOptions& options) {
-    if (!fs::is_directory(options.out_dir)) throw InputError(options.out_dir + ": output directory does not exist");
-    if (!options.cache_dir.empty()) fs::create_directories(options.cache_dir);
+    if (fs::exists(options.out_dir) && !fs::is_directory(options.out_dir))
+        throw InputError(options.out_dir + ": is a file, not a folder");
+    checkBatchFiles(pairs, options);
+    makeOutputDirectory(options.out_dir);
+    makeOutputDirectories(options.extra_outputs);
+    makeOutputDirectory(options.cache_dir);
     const auto start = std::chrono::steady_clock::now();
     SweepCache cache(options.cache_dir);
     BatchSummary s;

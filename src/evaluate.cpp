@@ -278,6 +278,12 @@ Evaluation evaluateMap(const Mesh& target, const std::vector<int>& map, const Gr
         entries = std::move(kept);
     }
     e.evaluated = entries.size();
+    {
+        std::vector<int> vertices;
+        for (std::size_t k : entries) vertices.push_back(truth.source[k]);
+        std::sort(vertices.begin(), vertices.end());
+        e.evaluated_vertices = std::size_t(std::unique(vertices.begin(), vertices.end()) - vertices.begin());
+    }
     const auto errors = [&](const std::vector<std::vector<int>>& sets) {
         std::vector<double> err(entries.size());
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, entries.size(), 16), [&](const auto& r) {

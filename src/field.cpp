@@ -951,6 +951,7 @@ void checkVdbLayout(const std::string& path) {
 } // namespace
 
 Field readField(const std::string& path) {
+    requireInputFile(path, "field file");
     openvdb::initialize();
     checkVdbLayout(path);
     Field f;

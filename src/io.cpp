@@ -382,13 +382,14 @@ PlyHeader parsePlyHeader(const std::string& path, const std::string& bytes) {
 /// whitespace, or packed binary of either byte order), keeping vertex x, y, z as doubles and the
 /// faces' vertex_indices (or vertex_index) lists. Counts are checked against what the file can
 /// still hold before anything is reserved for them.
-Mesh readPly(const std::string& path) {
+Mesh readPly(const std::string& path, MeshAttributes* attributes) {
     const std::string bytes = slurp(path);
     const PlyHeader h = parsePlyHeader(path, bytes);
-    int vertexElement = -1, faceElement = -1;
+    int vertexElement = -1, faceElement = -1, edgeElement = -1;
     for (std::size_t e = 0; e < h.elements.size(); ++e) {
         if (h.elements[e].name == "vertex" && vertexElement < 0) vertexElement = int(e);
         if (h.elements[e].name == "face" && faceElement < 0) faceElement = int(e);
+        if (h.elements[e].name == "edge" && edgeElement < 0) edgeElement = int(e);
     }
     if (vertexElement < 0) throw InputError(path + ": PLY header has no vertex element");
     int axis[3] = {-1, -1, -1};
@@ -400,6 +401,24 @@ Mesh readPly(const std::string& path) {
         if (axis[0] < 0 || axis[1] < 0 || axis[2] < 0)
             throw InputError(path + ": PLY vertex element has no x, y and z properties");
     }
+    // Optional: vertex colours and line segments (read only when asked for).
+    int channel[3] = {-1, -1, -1}, ends[2] = {-1, -1};
+    if (attributes) {
+        const auto& props = h.elements[std::size_t(vertexElement)].properties;
+        const char* names[3] = {"red", "green", "blue"};
+        for (std::size_t k = 0; k < props.size(); ++k)
+            for (int c = 0; c < 3; ++c)
+                if (!props[k].list && props[k].name == names[c]) channel[c] = int(k);
+        if (edgeElement >= 0) {
+            const auto& eprops = h.elements[std::size_t(edgeElement)].properties;
+            for (std::size_t k = 0; k < eprops.size(); ++k)
+                for (int c = 0; c < 2; ++c)
+                    if (!eprops[k].list && eprops[k].name == "vertex" + std::to_string(c + 1)) ends[c] = int(k);
+        }
+    }
+    const bool colors = channel[0] >= 0 && channel[1] >= 0 && channel[2] >= 0;
+    const bool segments = ends[0] >= 0 && ends[1] >= 0;
+    std::vector<std::array<double, 2>> segmentEnds;
     int indexList = -1;
     if (faceElement >= 0) {
         const auto& props = h.elements[std::size_t(faceElement)].properties;
@@ -469,15 +488,26 @@ Mesh readPly(const std::string& path) {
         if (isVertex) m.vertices.reserve(std::size_t(el.count));
         if (isFace) faceStart.reserve(std::size_t(el.count) + 1);
         element = &el;
+        const bool isEdge = int(e) == edgeElement && segments;
         for (row = 0; row < el.count; ++row) {
             Eigen::Vector3d p = Eigen::Vector3d::Zero();
+            std::array<std::uint8_t, 3> rgb{0, 0, 0};
+            std::array<double, 2> ab{0.0, 0.0};
             for (std::size_t k = 0; k < el.properties.size(); ++k) {
                 const PlyProperty& prop = el.properties[k];
                 if (!prop.list) {
                     const double x = value(prop.type);
-                    if (isVertex)
+                    if (isVertex) {
                         for (int a = 0; a < 3; ++a)
                             if (axis[a] == int(k)) p[a] = x;
+                        for (int c = 0; c < 3; ++c)
+                            if (channel[c] == int(k)) // float channels run 0..1, integer ones 0..255
+                                rgb[std::size_t(c)] = std::uint8_t(std::clamp(
+                                    prop.type.kind == PlyType::Float ? 255.0 * x : x, 0.0, 255.0) + 0.5);
+                    }
+                    if (isEdge)
+                        for (int c = 0; c < 2; ++c)
+                            if (ends[c] == int(k)) ab[std::size_t(c)] = x;
                     continue;
                 }
                 const long long n = length(prop);
@@ -494,9 +524,17 @@ Mesh readPly(const std::string& path) {
                 if (keep) faceStart.push_back(indices.size());
             }
             if (isVertex) m.vertices.push_back(p);
+            if (isVertex && colors) attributes->colors.push_back(rgb);
+            if (isEdge) segmentEnds.push_back(ab);
         }
     }
     const long long nv = (long long)m.vertices.size();
+    for (std::size_t k = 0; k < segmentEnds.size(); ++k) {
+        const auto [a, b] = segmentEnds[k];
+        if (a != std::floor(a) || b != std::floor(b) || a < 0 || b < 0 || a >= double(nv) || b >= double(nv))
+            throw InputError(path + ": PLY edge " + std::to_string(k) + " refers to a vertex that does not exist");
+        attributes->segments.push_back({int(a), int(b)});
+    }
     for (std::size_t f = 0; f + 1 < faceStart.size(); ++f) {
         const long long* idx = indices.data() + faceStart[f];
         const std::size_t count = faceStart[f + 1] - faceStart[f];
@@ -590,14 +628,26 @@ Mesh readObj(const std::string& path) {
 
 } // namespace
 
-Mesh readMesh(const std::string& path) {
+void requireInputFile(const std::string& path, const std::string& what) {
     std::error_code ec;
+    if (path.empty()) throw InputError("an empty name was given for the " + what);
     if (!fs::exists(path, ec)) throw InputError(path + ": no such file");
-    if (fs::is_directory(path, ec)) throw InputError(path + ": is a directory, not a mesh file");
+    if (fs::is_directory(path, ec)) throw InputError(path + ": is a directory, not a " + what);
+    if (access(path.c_str(), R_OK) != 0) throw InputError(path + ": cannot be read (permission denied)");
+}
+
+Mesh readMesh(const std::string& path) {
+    MeshAttributes ignored;
+    return readMesh(path, ignored);
+}
+
+Mesh readMesh(const std::string& path, MeshAttributes& attributes) {
+    attributes = {};
+    std::error_code ec;
+    requireInputFile(path, "mesh file");
     const std::string ext = lowerExtension(path);
     if (ext != ".off" && ext != ".obj" && ext != ".ply" && ext != ".stl")
         throw InputError(path + ": unknown mesh format '" + ext + "' (expected .off, .obj, .ply or .stl)");
-    if (access(path.c_str(), R_OK) != 0) throw InputError(path + ": cannot be read (permission denied)");
     if (fs::file_size(path, ec) == 0) throw InputError(path + ": empty file");
     if ((ext == ".off" || ext == ".obj") && looksBinary(path))
         throw InputError(path + ": not a text " + ext.substr(1) + " file (binary bytes found)");
@@ -607,7 +657,7 @@ Mesh readMesh(const std::string& path) {
     // doubles as floats, and its PLY reader hung or crashed on damaged files (fuzzing).
     if (ext == ".off") return checked(path, readOff(path));
     if (ext == ".obj") return checked(path, readObj(path));
-    if (ext == ".ply") return checked(path, readPly(path));
+    if (ext == ".ply") return checked(path, readPly(path, &attributes));
 
     checkStl(path);
     SoupImporter importer;
@@ -627,6 +677,62 @@ Mesh readMesh(const std::string& path) {
         throw InputError(path + ": " + std::to_string(importer.bad_index_faces) +
                          " face(s) refer to vertices that do not exist");
     return checked(path, std::move(m));
+}
+
+namespace {
+/// Whether two paths name one file: the same file through links when it exists, the same
+/// normalised absolute path otherwise.
+bool sameFile(const fs::path& a, const fs::path& b) {
+    std::error_code ec;
+    if (fs::exists(a, ec) && fs::exists(b, ec)) {
+        const bool same = fs::equivalent(a, b, ec);
+        if (!ec) return same;
+    }
+    return fs::weakly_canonical(fs::absolute(a), ec) == fs::weakly_canonical(fs::absolute(b), ec);
+}
+} // namespace
+
+void checkOutputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs) {
+    std::error_code ec;
+    for (std::size_t k = 0; k < outputs.size(); ++k) {
+        const std::string& out = outputs[k];
+        if (out.empty()) continue;
+        const fs::path p(out);
+        if (fs::is_directory(p, ec) || !p.has_filename() || p.filename() == "." || p.filename() == "..")
+            throw InputError(out + ": is a folder; an output file name is needed here");
+        for (const std::string& in : inputs)
+            if (!in.empty() && sameFile(p, in))
+                throw InputError(out + ": is an input" +
+                                 (fs::path(in).lexically_normal() == p.lexically_normal() ? std::string()
+                                                                                         : " (the same file as " + in + ")") +
+                                 "; the output would replace it");
+        for (std::size_t j = 0; j < k; ++j)
+            if (!outputs[j].empty() && sameFile(p, outputs[j]))
+                throw InputError(out + ": is given as two outputs");
+        // The nearest folder above it that exists must be a folder (the rest is created).
+        fs::path up = fs::absolute(p).parent_path();
+        while (!up.empty() && !fs::exists(up, ec) && up != up.root_path()) up = up.parent_path();
+        if (!up.empty() && fs::exists(up, ec) && !fs::is_directory(up, ec))
+            throw InputError(out + ": '" + up.string() + "' is a file, not a folder");
+    }
+}
+
+void makeOutputDirectory(const std::string& directory) {
+    if (directory.empty()) return;
+    std::error_code ec;
+    if (fs::is_directory(directory, ec)) return;
+    if (fs::exists(directory, ec)) throw InputError(directory + ": is a file, not a folder");
+    fs::create_directories(directory, ec);
+    if (ec || !fs::is_directory(directory))
+        throw InputError(directory + ": cannot create the folder (" + ec.message() + ")");
+}
+
+void makeOutputDirectories(const std::vector<std::string>& outputs) {
+    for (const std::string& out : outputs)
+        if (!out.empty()) {
+            const fs::path parent = fs::path(out).parent_path();
+            if (!parent.empty()) makeOutputDirectory(parent.string());
+        }
 }
 
 void requireParentDirectory(const std::string& path) {
@@ -661,15 +767,27 @@ void releaseSlot(int i) {
     if (i >= 0) gTmpUsed[i].store(false);
 }
 
+char gInterrupted[160];
+std::size_t gInterruptedLength = 0;
+
 extern "C" void removeTemporariesAndExit(int sig) {
     for (int i = 0; i < kSlots; ++i)
         if (gTmpUsed[i].load()) ::unlink(gTmpPath[i]);
+    if (gInterruptedLength > 0) {
+        const ssize_t ignored = ::write(2, gInterrupted, gInterruptedLength);
+        (void)ignored;
+    }
     ::_exit(128 + sig);
 }
 
 } // namespace
 
-void removeTemporariesOnSignal() {
+void removeTemporariesOnSignal(const char* program) {
+    // The line is made here: the handler may only write it (async-signal-safe calls only).
+    // On a terminal a progress line may be open: start a new one.
+    const int n = std::snprintf(gInterrupted, sizeof gInterrupted, "%s%s: interrupted; no partial output was left\n",
+                                ::isatty(2) ? "\n" : "", program ? program : "topomatch");
+    gInterruptedLength = n > 0 ? std::min(std::size_t(n), sizeof gInterrupted - 1) : 0;
     struct sigaction sa {};
     sa.sa_handler = removeTemporariesAndExit;
     sigemptyset(&sa.sa_mask);
@@ -792,6 +910,18 @@ std::uint64_t fnv1a(const void* data, std::size_t size, std::uint64_t h) {
     const auto* c = static_cast<const unsigned char*>(data);
     for (std::size_t k = 0; k < size; ++k) h = (h ^ c[k]) * 1099511628211ull;
     return h;
+}
+
+std::string meshDigest(const Mesh& mesh) {
+    std::uint64_t h = fnv1a(nullptr, 0);
+    for (const auto& p : mesh.vertices) {
+        const float xyz[3] = {float(p.x()), float(p.y()), float(p.z())};
+        h = fnv1a(xyz, sizeof xyz, h);
+    }
+    for (const auto& f : mesh.faces) h = fnv1a(f.data(), 3 * sizeof(int), h);
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+    return hex;
 }
 
 std::string fileDigest(const std::string& path) {

@@ -8,11 +8,18 @@
 #include <tbb/parallel_for.h>
 
 #include <cmath>
+#include <cstdio>
 #include <mutex>
 
 namespace topomatch {
 
 double levelValue(double t, double vmax) { return vmax * std::expm1(4.0 * t) / std::expm1(4.0); }
+
+std::string levelFileName(double t, const std::string& extension) {
+    char name[64];
+    std::snprintf(name, sizeof name, "level_%.3f.", t);
+    return name + extension;
+}
 
 std::vector<double> levelParameters(double step) {
     if (!(step > 0.0) || step > 1.0) throw std::invalid_argument("level step must be in (0, 1]");

@@ -38,6 +38,7 @@ bool token(std::string_view line, std::size_t& pos, long& value) {
 } // namespace
 
 std::vector<int> readMap(const std::string& path, std::size_t ns, std::size_t nt) {
+    requireInputFile(path, "map file");
     std::ifstream in(path);
     if (!in) throw InputError(path + ": cannot open");
     std::vector<int> out(ns, -1);
@@ -64,6 +65,68 @@ std::vector<int> readMap(const std::string& path, std::size_t ns, std::size_t nt
     if (in.bad()) throw InputError(path + ": read error");
     if (entries == 0) throw InputError(path + ": no map entries");
     return out;
+}
+
+std::vector<std::string> mapMeshComments(const std::string& sourcePath, const Mesh& source,
+                                         const std::string& targetPath, const Mesh& target) {
+    const auto line = [](const char* role, const std::string& path, const Mesh& m) {
+        return std::string(role) + ": " + path + " (" + std::to_string(m.vertices.size()) + " vertices, mesh digest " +
+               meshDigest(m) + ")";
+    };
+    return {line("source", sourcePath, source), line("target", targetPath, target)};
+}
+
+namespace {
+/// A mesh named in a map's header: the path, vertex count and digest.
+struct NamedMesh {
+    bool found = false;
+    std::string path, digest;
+    std::size_t vertices = 0;
+};
+
+/// Parses "# ROLE: PATH (N vertices, mesh digest D)"; false when the line is not one.
+bool parseNamedMesh(const std::string& line, const std::string& role, NamedMesh& out) {
+    const std::string head = "# " + role + ": ";
+    if (line.compare(0, head.size(), head) != 0) return false;
+    const std::size_t open = line.rfind(" (");
+    if (open == std::string::npos || open < head.size() || line.back() != ')') return false;
+    std::istringstream tail(line.substr(open + 2, line.size() - open - 3));
+    std::string vertices, mesh, digest;
+    NamedMesh m;
+    if (!(tail >> m.vertices >> vertices >> mesh >> digest >> m.digest) || vertices != "vertices," || mesh != "mesh" ||
+        digest != "digest")
+        return false;
+    m.found = true;
+    m.path = line.substr(head.size(), open - head.size());
+    out = m;
+    return true;
+}
+} // namespace
+
+void checkMapMeshes(const std::string& mapPath, const std::string& sourcePath, const Mesh& source,
+                    const std::string& targetPath, const Mesh& target) {
+    requireInputFile(mapPath, "map file");
+    std::ifstream in(mapPath);
+    NamedMesh a, b;
+    for (std::string line; std::getline(in, line);) {
+        if (line.empty() || line[0] != '#') break; // the header ends at the first pair
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        parseNamedMesh(line, "source", a) || parseNamedMesh(line, "target", b);
+    }
+    if (!a.found || !b.found) return;
+    const std::string ds = meshDigest(source), dt = meshDigest(target);
+    if (a.digest == ds && b.digest == dt) return;
+    if (a.digest == dt && b.digest == ds)
+        throw InputError(mapPath + ": maps " + a.path + " to " + b.path + "; source and target are swapped");
+    const auto describe = [](const NamedMesh& m) {
+        return m.path + " (" + std::to_string(m.vertices) + " vertices, digest " + m.digest + ")";
+    };
+    const auto given = [](const std::string& path, const Mesh& m, const std::string& d) {
+        return path + " (" + std::to_string(m.vertices.size()) + " vertices, digest " + d + ")";
+    };
+    if (a.digest != ds)
+        throw InputError(mapPath + ": made for the source " + describe(a) + ", not " + given(sourcePath, source, ds));
+    throw InputError(mapPath + ": made for the target " + describe(b) + ", not " + given(targetPath, target, dt));
 }
 
 } // namespace topomatch

@@ -48,6 +48,14 @@ SideBySide sideBySide(const Mesh& first, const std::vector<Color>& firstColors, 
     return s;
 }
 
+std::vector<std::string> pictureFiles(const std::string& directory) {
+    std::vector<std::string> out;
+    for (const char* name : {"source_level.ply", "target_level.ply", "source_colored.ply", "target_colored.ply",
+                             "matches.ply", "matches.obj"})
+        out.push_back((std::filesystem::path(directory) / name).string());
+    return out;
+}
+
 void writePictures(const std::string& directory, const Mesh& source, const Mesh& target, const std::vector<int>& dense,
                    const std::vector<int>& sourceSamples, const std::vector<int>& targetSamples,
                    const Mesh* sourceLevel, const Mesh* targetLevel) {

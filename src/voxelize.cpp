@@ -121,8 +121,8 @@ Voxelization voxelize(const Mesh& input, const VoxelizeOptions& opt) {
         if (bytes > double(opt.max_memory)) {
             char msg[200];
             std::snprintf(msg, sizeof msg,
-                          "voxelizing needs about %.3g GB for %.3gM interior voxels, more than the %.3g GB allowed "
-                          "(use fewer --voxels or raise --max-memory)",
+                          "voxelizing needs about %.3g GB for %.0f million interior voxels, more than the %.3g GB "
+                          "allowed (use fewer --voxels or raise --max-memory)",
                           bytes / 1e9, expected / 1e6, double(opt.max_memory) / 1e9);
             throw InputError(msg);
         }

@@ -29,3 +29,6 @@ target_compile_definitions(topomatch_tests PRIVATE
   TOPOMATCH_FUZZ_DIR="${PROJECT_SOURCE_DIR}/tests/fuzz")
 add_dependencies(topomatch_tests topomatch_cli)
 doctest_discover_tests(topomatch_tests)
+
+# The bad-input table: every case exits as it must with one line on stderr and leaves no file.
+add_test(NAME bad_inputs COMMAND bash ${PROJECT_SOURCE_DIR}/tools/bad_inputs.sh $<TARGET_FILE:topomatch_cli>)

@@ -142,11 +142,14 @@ TEST_CASE("a pair that fails is recorded and the others go on") {
     const BatchSummary s = runBatch(readPairs(dir / "pairs2.tsv"), smallBatch(dir / "out", 2));
     REQUIRE(s.pairs.size() == 2);
     CHECK(s.pairs[0].status == "error");
-    CHECK_FALSE(s.pairs[0].message.empty());
+    CHECK(s.pairs[0].message.find("broken.off: ") != std::string::npos); // names the mesh at fault
     CHECK(s.failed == 1);
     CHECK(s.pairs[1].status == "ok");
     CHECK_FALSE(fs::exists(dir / "out/broken-free.txt"));
-    CHECK_THROWS_AS(runBatch(readPairs(dir / "pairs2.tsv"), smallBatch(dir / "nowhere", 1)), InputError);
+    CHECK_THROWS_AS(runBatch(readPairs(dir / "pairs2.tsv"), smallBatch(dir / "pairs2.tsv", 1)), InputError); // a file
+    const BatchSummary made = runBatch(readPairs(dir / "pairs2.tsv"), smallBatch(dir / "new/out", 1)); // made
+    CHECK(made.pairs[1].status == "ok");
+    CHECK(fs::exists(dir / "new/out/summary.tsv"));
 }
 
 TEST_CASE("pairs running at once share the memory limit") {

@@ -104,7 +104,7 @@ TEST_CASE("bad input and usage exit with 2, one line on stderr, no output file")
         "field " + dir / "missing.off" + " -o " + out,
         "field " + dir / "junk.off" + " -o " + out,
         "field " + dir / "flat.off" + " -o " + out,
-        "field " + torus + " -o " + dir / "no/such/dir/out.vdb",
+        "field " + torus + " -o " + dir / "junk.off/out.vdb", // a file where a folder is needed
         "field " + torus + " -o " + out + " --side sideways",
         "field " + torus + " -o " + out + " --voxels -5",
         "field " + torus + " -o " + out + " --voxels 1000 --voxel-size 0.1",
@@ -141,8 +141,9 @@ TEST_CASE("match and eval: a figure onto itself scores zero, and the maps have e
     for (const char* k : {"sampling_radius", "seconds", "side", "distance"}) CHECK(m.contains(k));
     const std::size_t vertices = m["source"]["vertices"].get<std::size_t>();
     const std::string map = testutil::readFile(dir / "m.txt");
-    CHECK(testutil::lineCount(map) == int(vertices) + 3); // 3 comment lines
-    CHECK(testutil::lineCount(testutil::readFile(dir / "m.sparse.txt")) == 40 + 3);
+    CHECK(testutil::lineCount(map) == int(vertices) + 5); // 5 comment lines, the meshes named in two
+    CHECK(map.find("# source: " + mesh + " (" + std::to_string(vertices) + " vertices, mesh digest ") != std::string::npos);
+    CHECK(testutil::lineCount(testutil::readFile(dir / "m.sparse.txt")) == 40 + 5);
 
     r = runCli("eval --source " + mesh + " --target " + mesh + " --map " + (dir / "m.txt") +
                    " --gt identity --json " + (dir / "e.json"),
@@ -158,8 +159,8 @@ TEST_CASE("match and eval: a figure onto itself scores zero, and the maps have e
 TEST_CASE("match and eval refuse what they cannot do, with exit code 2 and no output") {
     TempDir dir;
     const std::string mesh = kData + "/sphere.off";
-    for (const std::string& bad : std::vector<std::string>{"--side sideways", "--level-policy some", "--cache " + (dir / "no/such"),
-                                  "--out-dir " + (dir / "no/such"), "--voxels 0", "--padding -1"}) {
+    for (const std::string& bad : std::vector<std::string>{"--side sideways", "--level-policy some", "--cache " + mesh,
+                                  "--out-dir " + mesh, "--voxels 0", "--voxels 12345.6", "--padding -1"}) {
         CAPTURE(bad);
         const auto r = runCli("match " + mesh + " " + mesh + " -o " + (dir / "m.txt") + " " + bad, dir);
         CHECK(r.code == 2);
@@ -182,8 +183,8 @@ TEST_CASE("match and eval refuse what they cannot do, with exit code 2 and no ou
 TEST_CASE("match gives the same maps with one thread and with all") {
     TempDir dir;
     const std::string a = kData + "/figure_free.off", b = kData + "/figure_glued.off";
-    // 60 samples: matched as they are; 20: decimated (5.9K vertices > 2.5 × 40 × 20).
-    for (const std::string samples : {"60", "20"}) {
+    // 80 samples: matched as they are; 20: decimated (7.1K vertices > 2.5 × 40 × 20).
+    for (const std::string samples : {"80", "20"}) {
         for (const std::string threads : {"1", "2"}) {
             const auto r = runCli("match " + a + " " + b + " -o " + (dir / ("m" + threads + ".txt")) +
                                       " --side none --samples " + samples + " --threads " + threads + " --json " +
@@ -191,7 +192,7 @@ TEST_CASE("match gives the same maps with one thread and with all") {
                                   dir);
             REQUIRE(r.code == 0);
         }
-        CHECK(readJson(dir / "j1.json")["decimated_to"].is_null() == (samples == "60"));
+        CHECK(readJson(dir / "j1.json")["decimated_to"].is_null() == (samples == "80"));
         CHECK(testutil::readFile(dir / "m1.txt") == testutil::readFile(dir / "m2.txt"));
         CHECK(testutil::readFile(dir / "m1.sparse.txt") == testutil::readFile(dir / "m2.sparse.txt"));
     }
@@ -234,11 +235,13 @@ TEST_CASE("an interrupted match leaves no map, no picture and no temporary file"
                              " --voxels 400000 --outer-voxels 800000 --samples 40 -q --cache " + (dir / "cache") +
                              " --out-dir " + (dir / "pics");
     // SIGTERM during the fields (about 10 s of work here), then SIGINT a second run.
+    TempDir logs;
     for (const char* sig : {"TERM", "INT"}) {
-        const std::string cmd = std::string(TOPOMATCH_CLI) + args + " >/dev/null 2>&1 & pid=$!; sleep 2; kill -" + sig +
-                                " $pid; wait $pid; echo $? >" + (dir / "rc");
+        const std::string cmd = std::string(TOPOMATCH_CLI) + args + " >/dev/null 2>" + (logs / "err") +
+                                " & pid=$!; sleep 2; kill -" + sig + " $pid; wait $pid; echo $? >" + (dir / "rc");
         REQUIRE(std::system(cmd.c_str()) == 0);
         CHECK(testutil::readFile(dir / "rc") == (std::string(sig) == "TERM" ? "143\n" : "130\n"));
+        CHECK(testutil::readFile(logs / "err") == "topomatch: interrupted; no partial output was left\n");
         std::filesystem::remove(dir / "rc");
         CHECK(dir.fileCount() == 2); // cache/ and pics/ only
         for (const auto& e : std::filesystem::recursive_directory_iterator(dir.path)) {
@@ -264,12 +267,16 @@ TEST_CASE("match runs the whole method: side, levels, cache, pictures, and exit 
     CHECK(m["genus"] == 0);
     CHECK(m["level"]["source"].get<double>() > 0.4);
     CHECK(m["level"]["source"] == m["level"]["target"]);
-    CHECK(m["genus_at_zero"]["source"] == 2);
+    CHECK(m["genus_at_zero"]["inner"]["source"] == 2);
+    CHECK(m["genus_at_zero"]["inner"]["target"] == 0);
+    CHECK(m["genus_at_zero"]["outer"]["source"].is_number()); // the genera differ: outer fields solved too
+    CHECK(m["input_genus"]["source"] == 2); // the mesh's own, beside the voxels'
+    CHECK(m["input_genus"]["target"] == 0);
     CHECK(m["side_reason"].get<std::string>().find("deflation") != std::string::npos);
     for (const char* k : {"samples", "sampling_radius", "D_iso", "stage_seconds", "fields", "sparse_pairs"})
         CHECK(m.contains(k));
     CHECK(m["fields_computed"] == 4);
-    CHECK(testutil::lineCount(testutil::readFile(dir / "m.txt")) == 5612 + 3);
+    CHECK(testutil::lineCount(testutil::readFile(dir / "m.txt")) == m["source"]["vertices"].get<int>() + 5);
     for (const char* f : {"source_level.ply", "target_level.ply", "source_colored.ply", "target_colored.ply",
                           "matches.ply", "matches.obj"})
         CHECK(std::filesystem::exists(dir / (std::string("pics/") + f)));
@@ -280,14 +287,28 @@ TEST_CASE("match runs the whole method: side, levels, cache, pictures, and exit 
     CHECK(m["fields_computed"] == 0);
     CHECK(m["fields_reused"] == 4);
     CHECK(testutil::readFile(dir / "m.txt") == testutil::readFile(dir / "m2.txt"));
-    // A sphere and a ring deflated: the ring keeps its hole to the end. Exit 1, one line, no map.
+    // A sphere and a ring deflated: the ring keeps its hole to the end. Exit 1, one line that
+    // says what would work, no map, and the report all the same.
     r = runCli("match " + kData + "/sphere.off " + kData + "/torus.off -o " + (dir / "none.txt") +
-                   " --side inner --voxels 30000",
+                   " --side inner --voxels 30000 --json " + (dir / "none.json"),
                dir);
     CHECK(r.code == 1);
     CHECK(testutil::lineCount(r.err) == 1);
     CHECK(r.err.find("no comparable levels") != std::string::npos);
+    CHECK(r.err.find("--side none") != std::string::npos);
     CHECK_FALSE(std::filesystem::exists(dir / "none.txt"));
+    m = readJson(dir / "none.json");
+    CHECK(m["found"] == false);
+    CHECK(m["map"].is_null());
+    CHECK(m["level_tables"]["target"].size() == 101);
+    CHECK(m["level_tables"]["target"][1]["genus"] == 1);
+    // With --side auto the outer fields are there: the message names the level that works.
+    r = runCli("match " + kData + "/sphere.off " + kData + "/torus.off -o " + (dir / "none.txt") +
+                   " --voxels 30000 --outer-voxels 60000",
+               dir);
+    CHECK(r.code == 1);
+    CHECK(testutil::lineCount(r.err) == 1);
+    CHECK(r.err.find("--side outer finds genus 0 at t = ") != std::string::npos);
 }
 
 TEST_CASE("batch: a summary of every pair, resumed on a second run, and bad lists refused") {
@@ -318,7 +339,78 @@ TEST_CASE("batch: a summary of every pair, resumed on a second run, and bad list
     CHECK(r.code == 2);
     CHECK(testutil::lineCount(r.err) == 1);
     CHECK(r.err.find("bad.tsv:1") != std::string::npos);
-    r = runCli("batch " + (dir / "pairs.tsv") + " --out-dir " + (dir / "missing"), dir);
+    r = runCli("batch " + (dir / "pairs.tsv") + " --out-dir " + (dir / "pairs.tsv"), dir);
+    CHECK(r.code == 2); // a file, not a folder
+    CHECK(testutil::lineCount(r.err) == 1);
+    // A pair named after the list would replace it.
+    std::ofstream(dir / "out/self.txt") << kData + "/torus.off " + kData + "/torus.off self\n";
+    r = runCli("batch " + (dir / "out/self.txt") + " --out-dir " + (dir / "out"), dir);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("is an input") != std::string::npos);
+    CHECK(testutil::readFile(dir / "out/self.txt").find("torus.off") != std::string::npos);
+}
+
+TEST_CASE("no output replaces an input, and output folders are made") {
+    TempDir dir;
+    namespace fs = std::filesystem;
+    fs::copy_file(kData + "/sphere.off", dir / "a.off");
+    fs::copy_file(kData + "/torus.off", dir / "b.off");
+    fs::copy_file(kData + "/torus.off", dir / "b.sparse.off");
+    fs::create_hard_link(dir / "a.off", dir / "link.txt");
+    const std::string a = testutil::readFile(dir / "a.off"), b = testutil::readFile(dir / "b.off");
+    const std::string match = "match " + (dir / "a.off") + " " + (dir / "b.off") + " --side none --samples 20 ";
+    // The map onto the target, its .sparse sibling onto a mesh, a hard link, the report onto an
+    // input, a folder: each refused at once with one line.
+    for (const std::string& bad : std::vector<std::string>{
+             "-o " + (dir / "b.off"), "-o " + (dir / "a.off"), "-o " + (dir / "link.txt"), "-o " + (dir / "m.txt") + " --json " + (dir / "a.off"), "-o .",
+             "-o " + dir.path.string(), "-o " + (dir / "m.txt") + " --json " + (dir / "m.txt")}) {
+        CAPTURE(bad);
+        const auto r = runCli(match + bad, dir);
+        CHECK(r.code == 2);
+        CHECK(testutil::lineCount(r.err) == 1);
+        CHECK(r.err.find("topomatch: ") == 0);
+        CHECK(dir.fileCount() == 4);
+    }
+    auto r = runCli("match " + (dir / "b.off") + " " + (dir / "a.off") + " --side none --samples 20 -o " + (dir / "b.off"), dir);
+    CHECK(r.code == 2);
+    r = runCli(match + "-o " + (dir / "b.txt"), dir); // its sparse sibling is b.sparse.txt: allowed
+    CHECK(r.code == 0);
+    r = runCli("match " + (dir / "a.off") + " " + (dir / "b.sparse.off") + " --side none --samples 20 -o " + (dir / "b.off"), dir);
+    CHECK(r.code == 2); // b.off is not an input here, but its sibling b.sparse.off is
+    CHECK(r.err.find("b.sparse.off: is an input") != std::string::npos);
+    CHECK(testutil::readFile(dir / "a.off") == a);
+    CHECK(testutil::readFile(dir / "b.off") == b);
+    r = runCli("field " + (dir / "a.off") + " -o " + (dir / "f.vdb") + " --json " + (dir / "a.off"), dir);
+    CHECK(r.code == 2);
+    CHECK(testutil::readFile(dir / "a.off") == a);
+
+    // Folders that do not exist yet are made: -o's, --out-dir, --cache, levels --out-dir.
+    r = runCli(match + "-o " + (dir / "new/m.txt") + " --out-dir " + (dir / "new/pics") + " --cache " + (dir / "new/cache") +
+                   " --json " + (dir / "new/j/m.json"),
+               dir);
+    CHECK(r.code == 0);
+    for (const char* f : {"new/m.txt", "new/m.sparse.txt", "new/pics/matches.ply", "new/j/m.json"})
+        CHECK_MESSAGE(fs::exists(dir / f), f);
+    CHECK(fs::is_directory(dir / "new/cache"));
+    r = runCli("field " + (dir / "b.off") + " -o " + (dir / "fields/b.vdb") + " --voxels 5e3 -q", dir);
+    CHECK(r.code == 0); // 5e3: a whole number in exponent form
+    r = runCli("levels " + (dir / "fields/b.vdb") + " --step 0.5 --out-dir " + (dir / "levels/b"), dir);
+    CHECK(r.code == 0);
+    CHECK(fs::exists(dir / "levels/b/level_0.500.ply"));
+}
+
+TEST_CASE("eval refuses a map made for other meshes") {
+    TempDir dir;
+    const std::string s = kData + "/figure_free.off", t = kData + "/figure_glued.off", other = kData + "/sphere.off";
+    REQUIRE(runCli("match " + s + " " + t + " -o " + (dir / "m.txt") + " --side none --samples 30 -q", dir).code == 0);
+    auto r = runCli("eval --source " + t + " --target " + s + " --map " + (dir / "m.txt") + " --gt identity", dir);
     CHECK(r.code == 2);
     CHECK(testutil::lineCount(r.err) == 1);
+    CHECK(r.err.find("swapped") != std::string::npos);
+    r = runCli("eval --source " + s + " --target " + other + " --map " + (dir / "m.txt") + " --gt identity", dir);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("made for the target") != std::string::npos);
+    r = runCli("eval --source " + s + " --target " + t + " --map " + (dir / "missing.txt") + " --gt identity", dir);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("missing.txt: no such file") != std::string::npos);
 }

@@ -284,3 +284,78 @@ TEST_CASE("PLY headers and STL sizes are checked before the body is read") {
     stl[80] = 7; // 7 triangles declared, none there
     refused(dir, "short.stl", stl, "neither an ASCII STL");
 }
+
+TEST_CASE("PLY colours and segments read back as written, from either byte order") {
+    TempDir dir;
+    const Mesh m = makeSphere(1.0, 1);
+    std::vector<std::array<std::uint8_t, 3>> colors;
+    for (std::size_t i = 0; i < m.vertices.size(); ++i) colors.push_back({std::uint8_t(i), 7, std::uint8_t(255 - i)});
+    const std::vector<std::array<int, 2>> segments = {{0, 5}, {3, 41}};
+    writeMesh(dir / "c.ply", m, colors, segments);
+    MeshAttributes a;
+    const Mesh back = readMesh(dir / "c.ply", a);
+    CHECK(back.vertices.size() == m.vertices.size());
+    CHECK(a.colors == colors);
+    CHECK(a.segments == segments);
+    // Float colour channels in 0..1, big-endian: scaled to 0..255.
+    std::string big = "ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                      "property float z\nproperty float red\nproperty float green\nproperty float blue\n"
+                      "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+    const auto putFloat = [&](float f) {
+        unsigned char b[4];
+        std::memcpy(b, &f, 4);
+        for (int k = 3; k >= 0; --k) big.push_back(char(b[k]));
+    };
+    for (int v = 0; v < 3; ++v) {
+        putFloat(float(v == 1)), putFloat(float(v == 2)), putFloat(0.f);
+        putFloat(1.f), putFloat(0.5f), putFloat(0.f);
+    }
+    big += std::string("\x03\0\0\0\0\0\0\0\x01\0\0\0\x02", 13);
+    writeRaw(dir / "f.ply", big);
+    readMesh(dir / "f.ply", a);
+    REQUIRE(a.colors.size() == 3);
+    CHECK(a.colors[2] == std::array<std::uint8_t, 3>{255, 128, 0});
+    CHECK(a.segments.empty());
+    // Other formats carry none.
+    writeMesh(dir / "c.obj", m);
+    readMesh(dir / "c.obj", a);
+    CHECK(a.colors.empty());
+}
+
+TEST_CASE("checkOutputs refuses an output that is an input, a folder or given twice, before anything is written") {
+    TempDir dir;
+    namespace fs = std::filesystem;
+    writeRaw(dir / "in.off", "OFF\n");
+    fs::create_hard_link(dir / "in.off", dir / "hard.off");
+    fs::create_symlink(dir / "in.off", dir / "soft.off");
+    fs::create_directory(dir / "sub");
+    const std::vector<std::string> in = {dir / "in.off"};
+    CHECK_NOTHROW(checkOutputs({dir / "out.txt", dir / "new/deeper/out.txt", ""}, in));
+    CHECK_THROWS_WITH_AS(checkOutputs({dir / "in.off"}, in), doctest::Contains("is an input"), InputError);
+    CHECK_THROWS_WITH_AS(checkOutputs({dir / "sub/../in.off"}, in), doctest::Contains("is an input"), InputError);
+    CHECK_THROWS_WITH_AS(checkOutputs({dir / "hard.off"}, in), doctest::Contains("is an input"), InputError);
+    CHECK_THROWS_WITH_AS(checkOutputs({dir / "soft.off"}, in), doctest::Contains("is an input"), InputError);
+    CHECK_THROWS_WITH_AS(checkOutputs({dir / "sub"}, in), doctest::Contains("is a folder"), InputError);
+    CHECK_THROWS_WITH_AS(checkOutputs({dir / "x/"}, in), doctest::Contains("is a folder"), InputError);
+    CHECK_THROWS_WITH_AS(checkOutputs({dir / "a.txt", dir / "sub/../a.txt"}, in), doctest::Contains("two outputs"),
+                         InputError);
+    CHECK_THROWS_WITH_AS(checkOutputs({dir / "in.off/x.txt"}, in), doctest::Contains("is a file, not a folder"),
+                         InputError);
+    makeOutputDirectories({dir / "new/deeper/out.txt"});
+    CHECK(fs::is_directory(dir / "new/deeper"));
+    CHECK_THROWS_AS(makeOutputDirectory(dir / "in.off"), InputError);
+    CHECK(dir.fileCount() == 5); // in, hard, soft, sub, new: nothing else written
+}
+
+TEST_CASE("a mesh's digest survives writing in every format and changes with one vertex") {
+    TempDir dir;
+    const Mesh m = makeTorus(1.0, 0.3, 12, 8);
+    const std::string d = meshDigest(m);
+    for (const char* f : {"t.off", "t.obj", "t.ply"}) {
+        writeMesh(dir / f, m);
+        CHECK(meshDigest(readMesh(dir / f)) == d);
+    }
+    Mesh moved = m;
+    moved.vertices[3].x() += 1e-3;
+    CHECK(meshDigest(moved) != d);
+}

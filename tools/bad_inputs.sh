@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs the CLI on bad inputs made here and prints a Markdown table: exit code, lines on stderr,
-# files left in the output folder, and the message. Every case should give exit 1 or 2, one to
-# three lines, and nothing left behind.
+# files left in the output folder, the message, and whether the row is as it must be (the exit
+# code expected, one line on stderr, no file left but the reports that are asked for). Exits 1
+# when a row is not; the test suite runs it.
 #   tools/bad_inputs.sh [TOPOMATCH]
 set -uo pipefail
 bin=$(realpath "${1:-$(dirname "$0")/../build/topomatch}")
@@ -10,7 +11,6 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work" || exit 1
 mkdir in out
-
 printf 'OFF\n4 2 0\n0 0 0\n1 0 0\n' > in/trunc.off
 printf 'OFF\x01\x02\x00\xff garbage' > in/junk.off
 printf 'OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n' > in/idx.off
@@ -28,24 +28,39 @@ printf 'not a vdb file at all' > in/bad.vdb
 "$bin" field "$data/torus.off" --voxels 2000 -q -o in/ok.vdb
 head -c 2000 in/ok.vdb > in/cut.vdb
 
-row() { # description, then the command's arguments
-  local what=$1
-  shift
+cp "$data/torus.off" in/ring.off
+cp "$data/torus.off" in/ring.sparse.off
+cp "$data/sphere.off" in/ball.off
+"$bin" match in/ball.off in/ring.off -o in/map.txt --side none --samples 20 -q
+
+failed=0
+# row EXPECTED_EXIT EXPECTED_FILES_LEFT DESCRIPTION ARGS...: out/ is emptied first; the inputs in
+# in/ must come out unchanged.
+row() {
+  local want=$1 keep=$2 what=$3
+  shift 3
   rm -rf out/* out/.[!.]* 2>/dev/null
+  local before
+  before=$(cat in/* 2>/dev/null | cksum)
   "$bin" "$@" > "$work/stdout" 2> "$work/stderr"
   local rc=$?
-  local lines left msg
+  local lines left msg verdict=ok
   lines=$(wc -l < "$work/stderr")
-  left=$(find out -mindepth 1 | wc -l)
-  msg=$(head -c 150 "$work/stderr" | head -n 1 | sed "s|$work/||g; s|$data/||g; s/|/\\\\|/g")
-  printf '| %s | %s | %s | %s | %s |\n' "$what" "$rc" "$lines" "$left" "$msg"
+  left=$(find out -mindepth 1 -type f | wc -l)
+  msg=$(head -c 200 "$work/stderr" | head -n 1 | sed "s|$work/||g; s|$data/||g; s/|/\\\\|/g")
+  if [ "$rc" != "$want" ] || [ "$lines" != 1 ] || [ "$left" != "$keep" ] ||
+     [ "$(cat in/* 2>/dev/null | cksum)" != "$before" ]; then
+    verdict=FAIL
+    failed=1
+  fi
+  printf '| %s | %s | %s | %s | %s | %s |\n' "$what" "$rc" "$lines" "$left" "$msg" "$verdict"
 }
 
-echo '| case | exit | stderr lines | files left | message |'
-echo '|---|---|---|---|---|'
+echo '| case | exit | stderr lines | files left | message | as it must be |'
+echo '|---|---|---|---|---|---|'
 # Bad mesh files, each given to `field`: case|file.
 while IFS='|' read -r what file; do
-  row "$what" field "in/$file" -o out/f.vdb
+  row 2 0 "$what" field "in/$file" -o out/f.vdb
 done <<'CASES'
 missing file|nosuch.off
 unknown format (.xyz)|t.xyz
@@ -60,14 +75,36 @@ flat sheet (no volume)|flat.off
 binary PLY list longer than the file|list.ply
 PLY header without end_header|noend.ply
 CASES
-row "output directory missing" field "$data/torus.off" -o out/no/dir/f.vdb
-row "corrupt .vdb" levels in/bad.vdb --out-dir out
-row "truncated .vdb" levels in/cut.vdb --out-dir out
-row "--voxels -5" field "$data/torus.off" -o out/f.vdb --voxels -5
-row "--side sideways" field "$data/torus.off" -o out/f.vdb --side sideways
-row "field above --max-memory" field "$data/torus.off" -o out/f.vdb --voxels 100000000 --max-memory 1
-row "match: --out-dir missing" match "$data/torus.off" "$data/torus.off" -o out/m.txt --out-dir out/nodir
-row "match: no comparable levels" match "$data/sphere.off" "$data/torus.off" -o out/m.txt --side inner --voxels 20000
-row "match: bad source" match in/nan.off "$data/torus.off" -o out/m.txt
-row "batch: bad pairs file" batch in/t.xyz --out-dir out
-row "eval: map index out of range" eval --source "$data/torus.off" --target "$data/torus.off" --map in/idx.off --gt identity
+row 2 0 "output folder is a file" field "$data/torus.off" -o in/trunc.off/f.vdb
+row 2 0 "corrupt .vdb" levels in/bad.vdb --out-dir out
+row 2 0 "truncated .vdb" levels in/cut.vdb --out-dir out
+row 2 0 "missing .vdb" levels in/nosuch.vdb --out-dir out
+row 2 0 "--voxels -5" field "$data/torus.off" -o out/f.vdb --voxels -5
+row 2 0 "--voxels 12345.6 (not whole)" field "$data/torus.off" -o out/f.vdb --voxels 12345.6
+row 2 0 "--voxels 1e10 (out of range)" field "$data/torus.off" -o out/f.vdb --voxels 1e10
+row 2 0 "--side sideways" field "$data/torus.off" -o out/f.vdb --side sideways
+row 2 0 "field above --max-memory" field "$data/torus.off" -o out/f.vdb --voxels 1e8 --max-memory 1
+row 2 0 "field: --json onto the mesh" field in/ring.off -o out/f.vdb --json in/ring.off
+# Outputs that would replace inputs, or are folders: refused before any work.
+row 2 0 "match: -o onto the target" match in/ball.off in/ring.off -o in/ring.off
+row 2 0 "match: -o onto the source" match in/ball.off in/ring.off -o in/ball.off
+row 2 0 "match: the .sparse sibling onto an input" match in/ball.off in/ring.sparse.off -o in/ring.off
+row 2 0 "match: --json onto an input" match in/ball.off in/ring.off -o out/m.txt --json in/ball.off
+row 2 0 "match: -o and --json the same file" match in/ball.off in/ring.off -o out/m.txt --json out/m.txt
+row 2 0 "match: -o ." match in/ball.off in/ring.off -o .
+row 2 0 "match: -o a folder" match in/ball.off in/ring.off -o out
+row 2 0 "match: --out-dir is a file" match in/ball.off in/ring.off -o out/m.txt --out-dir in/ball.off
+row 2 0 "match: --cache is a file" match in/ball.off in/ring.off -o out/m.txt --cache in/ball.off
+row 1 1 "match: no comparable levels (the report is written)" match in/ball.off in/ring.off -o out/m.txt \
+  --voxels 20000 --outer-voxels 40000 --json out/report.json
+row 1 0 "match: no comparable levels, --side inner" match in/ball.off in/ring.off -o out/m.txt --side inner --voxels 20000
+row 2 0 "match: bad source" match in/nan.off "$data/torus.off" -o out/m.txt
+row 2 0 "match: a sheet as target" match in/ring.off in/flat.off -o out/m.txt
+row 2 0 "batch: bad pairs file" batch in/t.xyz --out-dir out
+row 2 0 "batch: --out-dir is a file" batch in/t.xyz --out-dir in/ball.off
+row 2 0 "eval: map index out of range" eval --source "$data/torus.off" --target "$data/torus.off" --map in/idx.off --gt identity
+row 2 0 "eval: missing map" eval --source in/ball.off --target in/ring.off --map in/nosuch.txt --gt identity
+row 2 0 "eval: source and target swapped" eval --source in/ring.off --target in/ball.off --map in/map.txt --gt identity
+row 2 0 "eval: a map of other meshes" eval --source in/ball.off --target "$data/double_torus.off" --map in/map.txt --gt identity
+row 2 0 "eval: --json onto the map" eval --source in/ball.off --target in/ring.off --map in/map.txt --gt identity --json in/map.txt
+exit $failed

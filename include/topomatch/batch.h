@@ -58,7 +58,9 @@ struct PairRecord {
 
 struct BatchOptions {
     MethodOptions method;
-    std::string out_dir;          ///< must exist
+    std::string out_dir;          ///< created when missing
+    std::string pairs_file;       ///< the list the pairs came from, if any: no output may replace it
+    std::vector<std::string> extra_outputs; ///< the caller's own outputs (a report), checked with the batch's
     std::string cache_dir;        ///< "" : fields kept in memory for this run only
     int jobs = 1;                 ///< pairs at once; each gets method.max_memory / jobs
     bool pictures = false;        ///< NAME/ with the files of writePictures()

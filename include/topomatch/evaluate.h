@@ -53,6 +53,7 @@ GroundTruth parseGroundTruth(const std::string& spec, const std::string& sourceP
 struct Evaluation {
     std::size_t evaluated = 0;        ///< source vertices scored (mapped and with ground truth)
     std::size_t scorable = 0;         ///< of which `evaluated` were chosen (all unless maxVertices)
+    std::size_t evaluated_vertices = 0; ///< distinct source vertices among them (ground-truth files may repeat one)
     double mean_error = 0;            ///< Princeton: mean geodesic error / √area
     double mean_error_sym = 0;        ///< the same with the symmetric ground truth allowed
     bool symmetric_chosen = false;    ///< the mirrored ground truth gave the lower error

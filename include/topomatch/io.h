@@ -14,6 +14,7 @@
 
 #include "topomatch/mesh.h"
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <stdexcept>
@@ -30,6 +31,35 @@ struct InputError : std::runtime_error {
 
 /// Reads a mesh; throws InputError on anything it cannot use.
 Mesh readMesh(const std::string& path);
+
+/// What a PLY file may hold beside the surface, as writeMesh() writes it: one RGB colour per
+/// vertex (vertex properties red, green, blue) and line segments (an `edge` element with
+/// vertex1, vertex2). Empty when the file has none, and for the other formats.
+struct MeshAttributes {
+    std::vector<std::array<std::uint8_t, 3>> colors;
+    std::vector<std::array<int, 2>> segments;
+};
+
+/// Reads a mesh and, from PLY files, its colours and segments.
+Mesh readMesh(const std::string& path, MeshAttributes& attributes);
+
+/// InputError unless `path` names a readable regular file: "no such file", "is a directory",
+/// "cannot be read (permission denied)"; `what` names the kind of file in the message.
+void requireInputFile(const std::string& path, const std::string& what = "file");
+
+/// Checks, before any work, that every output can be written without replacing an input:
+/// an output that is an input (the same path, or the same file through a link), that is given
+/// twice, that is a folder or names none (".", "dir/"), or whose nearest existing folder above
+/// it is a file, is refused with InputError naming both. Missing folders are allowed: call
+/// makeOutputDirectories() once the check has passed.
+void checkOutputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs);
+
+/// Creates `directory` and its parents when missing (users expect output folders to be made);
+/// InputError when it is a file or cannot be created.
+void makeOutputDirectory(const std::string& directory);
+
+/// Creates the folders that will hold these output files.
+void makeOutputDirectories(const std::vector<std::string>& outputs);
 
 /// Writes OBJ, PLY (binary) or OFF by extension; colours (one RGB per vertex) go to PLY/OFF
 /// (and to OBJ as the common "v x y z r g b" extension); line segments between vertices go
@@ -48,14 +78,19 @@ bool needsDoublePrecision(const Mesh& mesh);
 void writeAtomically(const std::string& path, const std::function<void(const std::string& tmp)>& fill);
 
 /// Makes SIGINT and SIGTERM remove the temporary files of writes in progress before the
-/// process exits (code 130 / 143): an interrupted run leaves no partial output behind.
-void removeTemporariesOnSignal();
+/// process exits (code 130 / 143): an interrupted run leaves no partial output behind, and
+/// says so on stderr in one line ("PROGRAM: interrupted; no partial output was left").
+void removeTemporariesOnSignal(const char* program = "topomatch");
 
 /// FNV-1a of bytes, continuing from `h` (chain calls to hash several pieces).
 std::uint64_t fnv1a(const void* data, std::size_t size, std::uint64_t h = 1469598103934665603ull);
 
 /// FNV-1a of a file's bytes as 16 hex digits; InputError if it cannot be read.
 std::string fileDigest(const std::string& path);
+
+/// A digest of a mesh's content (coordinates rounded to float, then the triangles) as 16 hex
+/// digits: the same for a mesh and its copy written by writeMesh() in any format.
+std::string meshDigest(const Mesh& mesh);
 
 /// Writes text atomically.
 void writeTextFile(const std::string& path, const std::string& text);
@@ -70,6 +105,18 @@ void writeMapPairs(const std::string& path, const std::vector<std::pair<int, int
 /// Reads a map: targetOf[v] for v < sourceVertices (−1 where the file lists none). Throws
 /// InputError for malformed lines, indices out of range, or a vertex listed twice.
 std::vector<int> readMap(const std::string& path, std::size_t sourceVertices, std::size_t targetVertices);
+
+/// The comment lines that tie a map to its meshes, for its header: "source: PATH (N vertices,
+/// mesh digest D)" and "target: …" (meshDigest()).
+std::vector<std::string> mapMeshComments(const std::string& sourcePath, const Mesh& source,
+                                         const std::string& targetPath, const Mesh& target);
+
+/// Checks that a map belongs to these meshes: when its header names its meshes
+/// (mapMeshComments()), their vertex counts and digests must be these meshes'. InputError
+/// naming the map otherwise, and saying so when source and target are swapped. Maps without
+/// such lines (other tools') pass: readMap() still checks every index.
+void checkMapMeshes(const std::string& mapPath, const std::string& sourcePath, const Mesh& source,
+                    const std::string& targetPath, const Mesh& target);
 
 /// Throws InputError unless the directory that will hold `path` exists.
 void requireParentDirectory(const std::string& path);

@@ -15,6 +15,7 @@
 #include "topomatch/mesh.h"
 
 #include <functional>
+#include <string>
 #include <vector>
 
 namespace topomatch {
@@ -24,6 +25,9 @@ double levelValue(double t, double vmax);
 
 /// The levels t = 0, step, 2·step, …, 1 (rounded so that 1 is included).
 std::vector<double> levelParameters(double step);
+
+/// The file name a level surface is written under: "level_0.650.ply" for t = 0.65, "ply".
+std::string levelFileName(double t, const std::string& extension);
 
 struct LevelInfo {
     double t = 0.0;

@@ -41,6 +41,9 @@ struct SideBySide {
 SideBySide sideBySide(const Mesh& first, const std::vector<Color>& firstColors, const Mesh& second,
                       const std::vector<Color>& secondColors, const std::vector<int>& a, const std::vector<int>& b);
 
+/// The paths of every file writePictures() may write into `directory` (to check them up front).
+std::vector<std::string> pictureFiles(const std::string& directory);
+
 /// The files listed above; level surfaces are written when given (non-null, non-empty).
 void writePictures(const std::string& directory, const Mesh& source, const Mesh& target, const std::vector<int>& dense,
                    const std::vector<int>& sourceSamples, const std::vector<int>& targetSamples,

@@ -94,6 +94,31 @@ MethodOptions methodOptions(const MatchArgs& a) {
     return o;
 }
 
+/// A whole number in [lo, hi], written as an integer or in exponent form ("1e9", "5e5"); the
+/// option's text is replaced by its integer so that the variable reads it exactly.
+CLI::Validator wholeNumber(long long lo, long long hi) {
+    return CLI::Validator(
+        [lo, hi](std::string& text) -> std::string {
+            char* end = nullptr;
+            const double x = std::strtod(text.c_str(), &end);
+            if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(x))
+                return "'" + text + "' is not a number";
+            if (x != std::floor(x)) return text + " is not a whole number";
+            if (x < double(lo) || x > double(hi))
+                return text + " is outside " + std::to_string(lo) + " to " + std::to_string(hi);
+            text = std::to_string((long long)x);
+            return {};
+        },
+        "INT in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+}
+
+/// Outputs inside a folder given with --out-dir, and that folder's own name as a file.
+void addPictureFiles(std::vector<std::string>& outputs, const std::string& dir) {
+    if (dir.empty()) return;
+    const std::vector<std::string> files = pictureFiles(dir);
+    outputs.insert(outputs.end(), files.begin(), files.end());
+}
+
 /// Appends the keys of `part` to `j`, in order.
 void append(Json& j, const Json& part) {
     for (auto it = part.begin(); it != part.end(); ++it) j[it.key()] = it.value();
@@ -115,9 +140,9 @@ void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
     cmd->add_option("--consensus-levels", m.consensusLevels, "consensus: levels matched at most, the first included (default 8)")
         ->check(CLI::Range(2, 50));
     cmd->add_option("--voxels", m.voxels, "inner fields: interior voxels (default 500000)")
-        ->check(CLI::Range(1000LL, 2000000000LL));
+        ->transform(wholeNumber(1000LL, 2000000000LL));
     cmd->add_option("--outer-voxels", m.outerVoxels, "outer fields: voxels of the padded box (default 1000000)")
-        ->check(CLI::Range(1000LL, 2000000000LL));
+        ->transform(wholeNumber(1000LL, 2000000000LL));
     cmd->add_option("--padding", m.padding, "outer fields: box margin, fraction of the largest extent (default 0.1)")
         ->check(CLI::Range(0.0, 4.0));
     cmd->add_option("--max-memory", m.maxMemoryGB,
@@ -134,10 +159,12 @@ void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
 }
 
 int runMatch(const MatchArgs& a, const Common& c) {
-    requireParentDirectory(a.output);
-    if (!c.json.empty()) requireParentDirectory(c.json);
-    if (!a.cache.empty() && !fs::is_directory(a.cache)) throw InputError(a.cache + ": cache directory does not exist");
-    if (!a.outDir.empty() && !fs::is_directory(a.outDir)) throw InputError(a.outDir + ": output directory does not exist");
+    // Every output, checked before any work: none may replace an input or another output.
+    std::vector<std::string> outputs = {a.output, sparseMapPath(a.output), c.json};
+    addPictureFiles(outputs, a.outDir);
+    checkOutputs(outputs, {a.source, a.target});
+    for (const std::string& dir : {a.outDir, a.cache})
+        if (!dir.empty() && fs::exists(dir) && !fs::is_directory(dir)) throw InputError(dir + ": is a file, not a folder");
     Progress p(c.quiet);
     p.begin("read");
     const Mesh source = readMesh(a.source), target = readMesh(a.target);
@@ -150,6 +177,9 @@ int runMatch(const MatchArgs& a, const Common& c) {
             p.message(*file + " has " + std::to_string(topology->components) +
                       " components: the largest surface is matched, and the other vertices take the image of "
                       "the nearest matched vertex");
+    makeOutputDirectories(outputs);
+    makeOutputDirectory(a.outDir);
+    makeOutputDirectory(a.cache);
 
     MethodOptions o = methodOptions(a);
     bool first = true;
@@ -162,21 +192,42 @@ int runMatch(const MatchArgs& a, const Common& c) {
     MethodResult r;
     try {
         r = matchShapes(source, target, o, &cache);
+    } catch (const ShapeError& e) {
+        throw InputError((e.shape == 0 ? a.source : a.target) + ": " + e.what());
     } catch (const InputError& e) {
         throw InputError(a.source + " / " + a.target + ": " + e.what());
     }
     if (!first) p.end();
+    if (!c.quiet)
+        for (const std::string& w : r.warnings) std::fprintf(stderr, "topomatch: warning: %s\n", w.c_str());
+
+    const auto report = [&] {
+        Json j;
+        j["command"] = "match";
+        j["source"] = cli::meshReport(a.source, source, sourceTopology);
+        j["target"] = cli::meshReport(a.target, target, targetTopology);
+        append(j, cli::methodReport(r, a.distance));
+        j["map"] = r.found ? Json(a.output) : Json(nullptr);
+        j["sparse_map"] = r.found ? Json(sparseMapPath(a.output)) : Json(nullptr);
+        j["fields_computed"] = cache.computed();
+        j["fields_reused"] = cache.reused();
+        j["seconds_total"] = cli::stageSeconds(p)["total"];
+        j["peak_memory_mib"] = peakMemoryMiB();
+        writeTextFile(c.json, j.dump(2) + "\n");
+    };
     if (!r.found) {
-        std::fprintf(stderr, "topomatch: %s -> %s: no comparable levels on the %s side (no level at which both "
-                             "surfaces are manifold with equal genus)\n",
-                     a.source.c_str(), a.target.c_str(), r.side.c_str());
+        // No map: the report still says what was seen and what would work.
+        if (!c.json.empty()) report();
+        std::fprintf(stderr, "topomatch: %s -> %s: no comparable levels on the %s side: %s\n", a.source.c_str(),
+                     a.target.c_str(), r.side.c_str(), r.suggestion.c_str());
         return 1;
     }
 
     p.begin("write");
-    const std::vector<std::string> comments = {"topomatch match " + a.source + " -> " + a.target,
-                                               describeResult(r) + ", distance " + a.distance,
-                                               "source_vertex target_vertex (0-based)"};
+    std::vector<std::string> comments = {"topomatch match " + a.source + " -> " + a.target,
+                                         describeResult(r) + ", distance " + a.distance};
+    for (const std::string& line : mapMeshComments(a.source, source, a.target, target)) comments.push_back(line);
+    comments.push_back("source_vertex target_vertex (0-based)");
     writeMethodMaps(a.output, r, comments);
     if (!a.outDir.empty()) {
         const bool levels = r.side != "none";
@@ -185,20 +236,7 @@ int runMatch(const MatchArgs& a, const Common& c) {
     }
     p.end();
 
-    if (!c.json.empty()) {
-        Json j;
-        j["command"] = "match";
-        j["source"] = cli::meshReport(a.source, source, sourceTopology);
-        j["target"] = cli::meshReport(a.target, target, targetTopology);
-        append(j, cli::methodReport(r, a.distance));
-        j["map"] = a.output;
-        j["sparse_map"] = sparseMapPath(a.output);
-        j["fields_computed"] = cache.computed();
-        j["fields_reused"] = cache.reused();
-        j["seconds_total"] = cli::stageSeconds(p)["total"];
-        j["peak_memory_mib"] = peakMemoryMiB();
-        writeTextFile(c.json, j.dump(2) + "\n");
-    }
+    if (!c.json.empty()) report();
     if (!c.quiet)
         std::printf("%s: side %s (%s), levels t = %.2f / %.2f, genus %d; %zu vertices mapped, %zu samples, D_iso %.4f\n",
                     a.output.c_str(), r.side.c_str(), r.side_reason.c_str(), r.levels.source_t, r.levels.target_t,
@@ -207,10 +245,13 @@ int runMatch(const MatchArgs& a, const Common& c) {
 }
 
 int runBatch(const BatchArgs& a, const Common& c) {
-    if (!fs::is_directory(a.method.outDir)) throw InputError(a.method.outDir + ": output directory does not exist");
-    if (!c.json.empty()) requireParentDirectory(c.json);
+    if (fs::exists(a.method.outDir) && !fs::is_directory(a.method.outDir))
+        throw InputError(a.method.outDir + ": is a file, not a folder");
     const std::vector<BatchPair> pairs = readPairs(a.pairs);
+    checkOutputs({c.json}, {a.pairs});
     BatchOptions o;
+    o.pairs_file = a.pairs;
+    o.extra_outputs = {c.json};
     o.method = methodOptions(a.method);
     o.out_dir = a.method.outDir;
     o.cache_dir = a.method.cache.empty() ? (fs::path(a.method.outDir) / "cache").string() : a.method.cache;
@@ -248,10 +289,11 @@ int runBatch(const BatchArgs& a, const Common& c) {
 }
 
 int runEval(const EvalArgs& a, const Common& c) {
-    if (!c.json.empty()) requireParentDirectory(c.json);
+    checkOutputs({c.json}, {a.source, a.target, a.map, sparseMapPath(a.map)});
     Progress p(c.quiet);
     p.begin("read");
     const Mesh source = readMesh(a.source), target = readMesh(a.target);
+    checkMapMeshes(a.map, a.source, source, a.target, target);
     const std::vector<int> map = readMap(a.map, source.vertices.size(), target.vertices.size());
     const GroundTruth gt = parseGroundTruth(a.gt, a.source, a.target, source.vertices.size(), target.vertices.size(), &source, &target);
     p.end();
@@ -271,8 +313,9 @@ int runEval(const EvalArgs& a, const Common& c) {
     }
     p.begin("evaluate");
     const Evaluation e = evaluateMap(target, map, gt, radius, a.maxVertices);
-    p.end(std::to_string(e.evaluated) + " vertices scored");
+    p.end(std::to_string(e.evaluated) + " ground-truth pairs scored");
     if (e.evaluated == 0) throw InputError(a.map + ": no mapped vertex has ground truth");
+    makeOutputDirectories({c.json});
     if (!c.json.empty()) {
         Json j;
         j["command"] = "eval";
@@ -285,16 +328,17 @@ int runEval(const EvalArgs& a, const Common& c) {
         writeTextFile(c.json, j.dump(2) + "\n");
     }
     if (!c.quiet)
-        std::printf("%s: %zu vertices, mean error %.4f (symmetry allowed %.4f) of sqrt(area); D_grd %.4g = %.3f r\n",
-                    a.map.c_str(), e.evaluated, e.mean_error, e.mean_error_sym, e.D_grd, e.D_grd_normalized);
+        std::printf("%s: %zu of %zu source vertices scored (%zu ground-truth pairs), mean error %.4f (symmetry "
+                    "allowed %.4f) of sqrt(area); D_grd %.4g = %.3f r\n",
+                    a.map.c_str(), e.evaluated_vertices, source.vertices.size(), e.evaluated, e.mean_error,
+                    e.mean_error_sym, e.D_grd, e.D_grd_normalized);
     return 0;
 }
 
 int runField(const FieldArgs& a, const Common& c) {
+    checkOutputs({a.output, c.json}, {a.mesh});
     if (fs::path(a.output).extension() != ".vdb")
         throw InputError(a.output + ": the field file must end in .vdb");
-    requireParentDirectory(a.output);
-    if (!c.json.empty()) requireParentDirectory(c.json);
     const Side side = parseSide(a.side);
 
     Progress p(c.quiet);
@@ -304,6 +348,7 @@ int runField(const FieldArgs& a, const Common& c) {
     p.end(std::to_string(mesh.vertices.size()) + " vertices, " + std::to_string(mesh.faces.size()) + " faces, " +
           std::to_string(topo.boundary_edges) + " boundary edges, " + std::to_string(topo.components) +
           " component(s)");
+    makeOutputDirectories({a.output, c.json});
 
     p.begin("voxelize");
     VoxelizeOptions vo;
@@ -367,17 +412,22 @@ int runField(const FieldArgs& a, const Common& c) {
 }
 
 int runLevels(const LevelsArgs& a, const Common& c) {
-    if (!c.json.empty()) requireParentDirectory(c.json);
-    if (!a.outDir.empty() && !fs::is_directory(a.outDir))
-        throw InputError(a.outDir + ": output directory does not exist");
     if (!(a.step > 0.0 && a.step <= 1.0)) throw InputError("--step must be in (0, 1]");
     if (a.format != "ply" && a.format != "obj" && a.format != "off")
         throw InputError("--format must be ply, obj or off");
+    std::vector<std::string> outputs = {c.json};
+    if (!a.outDir.empty()) {
+        if (fs::exists(a.outDir) && !fs::is_directory(a.outDir)) throw InputError(a.outDir + ": is a file, not a folder");
+        for (double t : levelParameters(a.step)) outputs.push_back((fs::path(a.outDir) / levelFileName(t, a.format)).string());
+    }
+    checkOutputs(outputs, {a.field});
 
     Progress p(c.quiet);
     p.begin("read");
     const Field field = readField(a.field);
     p.end(std::string(sideName(field.side)) + " field, " + std::to_string(field.active_voxels) + " voxels");
+    makeOutputDirectories(outputs);
+    makeOutputDirectory(a.outDir);
 
     p.begin("levels");
     LevelOptions lo;
@@ -391,11 +441,8 @@ int runLevels(const LevelsArgs& a, const Common& c) {
 
     if (!a.outDir.empty()) {
         p.begin("write");
-        for (std::size_t k = 0; k < sweep.levels.size(); ++k) {
-            char name[64];
-            std::snprintf(name, sizeof name, "level_%.3f.%s", sweep.levels[k].t, a.format.c_str());
-            writeMesh((fs::path(a.outDir) / name).string(), sweep.surfaces[k]);
-        }
+        for (std::size_t k = 0; k < sweep.levels.size(); ++k)
+            writeMesh((fs::path(a.outDir) / levelFileName(sweep.levels[k].t, a.format)).string(), sweep.surfaces[k]);
         p.end();
     }
     if (!c.json.empty()) {
@@ -437,7 +484,7 @@ int main(int argc, char** argv) {
     field->add_option("--side", fa.side, "inner (deflation) or outer (inflation)")
         ->check(CLI::IsMember({"inner", "outer"}));
     auto* vox = field->add_option("--voxels", fa.voxels, "target number of interior voxels (default 500000)")
-                    ->check(CLI::Range(1000LL, 2000000000LL));
+                    ->transform(wholeNumber(1000LL, 2000000000LL));
     field->add_option("--voxel-size", fa.voxelSize, "voxel size in mesh units (instead of --voxels)")
         ->check(CLI::PositiveNumber)
         ->excludes(vox);
@@ -474,7 +521,7 @@ int main(int argc, char** argv) {
     auto* batch = app.add_subcommand("batch", "the whole method over the pairs listed in a file, in parallel");
     batch->add_option("PAIRS", ba.pairs, "pairs file: SOURCE TARGET [NAME [TRUTH]] per line (paths from its folder)")
         ->required();
-    batch->add_option("--out-dir", ba.method.outDir, "maps, records and summary.tsv/json go here (must exist)")->required();
+    batch->add_option("--out-dir", ba.method.outDir, "maps, records and summary.tsv/json go here (created if missing)")->required();
     batch->add_option("-j,--jobs", ba.jobs, "pairs matched at once (default 1)")->check(CLI::Range(1, 256));
     batch->add_option("--cache", ba.method.cache, "field cache directory (default: OUT_DIR/cache)");
     batch->add_flag("--pictures", ba.pictures, "also write each pair's pictures into OUT_DIR/NAME/");
@@ -508,7 +555,7 @@ int main(int argc, char** argv) {
         return 2;
     }
 
-    removeTemporariesOnSignal();
+    removeTemporariesOnSignal("topomatch");
     std::unique_ptr<tbb::global_control> threads;
     if (common.threads > 0)
         threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
