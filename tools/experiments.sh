@@ -68,7 +68,7 @@ qual() { # name source target truth views
   done
   return 0
 }
-qual women "$w/3.off" "$w/16.off" "vts:$l/3.vts,$l/16.vts,$l/1.sym.info" front,side
-qual teapots "$w/367.off" "$w/379.off" "" zup
-qual shortcut "$h/human.off" "$h/human_with_shortcut.off" identity front,side
+qual women "$w/3.off" "$w/16.off" "vts:$l/3.vts,$l/16.vts,$l/1.sym.info" front,right
+qual teapots "$w/367.off" "$w/379.off" "" diagonal
+qual shortcut "$h/human.off" "$h/human_with_shortcut.off" identity front,right
 python3 "$here/experiments_report.py" "$out"
