@@ -161,6 +161,7 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
         for (const ShapeSweep& s : r.sweeps) (s.from_cache ? rec.fields_reused : rec.fields_solved) += 1;
         if (!r.found) {
             rec.status = "no comparable levels";
+            rec.message = r.suggestion;
         } else {
             rec.status = "ok";
             rec.samples = r.surface_match.source_samples.size();

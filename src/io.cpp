@@ -20,6 +20,8 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <sys/stat.h>
+#include <tuple>
 #include <unistd.h>
 
 namespace fs = std::filesystem;
@@ -680,40 +682,57 @@ Mesh readMesh(const std::string& path, MeshAttributes& attributes) {
 }
 
 namespace {
-/// Whether two paths name one file: the same file through links when it exists, the same
-/// normalised absolute path otherwise.
-bool sameFile(const fs::path& a, const fs::path& b) {
-    std::error_code ec;
-    if (fs::exists(a, ec) && fs::exists(b, ec)) {
-        const bool same = fs::equivalent(a, b, ec);
-        if (!ec) return same;
+/// What names one file: its device and inode when it exists (links lead to the same), its
+/// normalised absolute path when it does not.
+struct FileIdentity {
+    bool exists = false;
+    std::uint64_t device = 0, inode = 0;
+    std::string path;
+    bool operator<(const FileIdentity& o) const {
+        return std::tie(exists, device, inode, path) < std::tie(o.exists, o.device, o.inode, o.path);
     }
-    return fs::weakly_canonical(fs::absolute(a), ec) == fs::weakly_canonical(fs::absolute(b), ec);
+};
+
+FileIdentity identity(const std::string& name) {
+    FileIdentity id;
+    struct stat st {};
+    if (::stat(name.c_str(), &st) == 0) {
+        id.exists = true;
+        id.device = std::uint64_t(st.st_dev);
+        id.inode = std::uint64_t(st.st_ino);
+        return id;
+    }
+    std::error_code ec;
+    id.path = fs::weakly_canonical(fs::absolute(name), ec).string();
+    if (ec) id.path = fs::absolute(name).lexically_normal().string();
+    return id;
 }
 } // namespace
 
 void checkOutputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs) {
     std::error_code ec;
-    for (std::size_t k = 0; k < outputs.size(); ++k) {
-        const std::string& out = outputs[k];
-        if (out.empty()) continue;
-        const fs::path p(out);
+    // Sets, not pairs of lists: a batch checks thousands of outputs against its inputs.
+    std::map<FileIdentity, std::string> in, out;
+    for (const std::string& name : inputs)
+        if (!name.empty()) in.emplace(identity(name), name);
+    for (const std::string& name : outputs) {
+        if (name.empty()) continue;
+        const fs::path p(name);
         if (fs::is_directory(p, ec) || !p.has_filename() || p.filename() == "." || p.filename() == "..")
-            throw InputError(out + ": is a folder; an output file name is needed here");
-        for (const std::string& in : inputs)
-            if (!in.empty() && sameFile(p, in))
-                throw InputError(out + ": is an input" +
-                                 (fs::path(in).lexically_normal() == p.lexically_normal() ? std::string()
-                                                                                         : " (the same file as " + in + ")") +
-                                 "; the output would replace it");
-        for (std::size_t j = 0; j < k; ++j)
-            if (!outputs[j].empty() && sameFile(p, outputs[j]))
-                throw InputError(out + ": is given as two outputs");
+            throw InputError(name + ": is a folder; an output file name is needed here");
+        const FileIdentity id = identity(name);
+        if (const auto it = in.find(id); it != in.end())
+            throw InputError(name + ": is an input" +
+                             (fs::path(it->second).lexically_normal() == p.lexically_normal()
+                                  ? std::string()
+                                  : " (the same file as " + it->second + ")") +
+                             "; the output would replace it");
+        if (!out.emplace(id, name).second) throw InputError(name + ": is given as two outputs");
         // The nearest folder above it that exists must be a folder (the rest is created).
         fs::path up = fs::absolute(p).parent_path();
         while (!up.empty() && !fs::exists(up, ec) && up != up.root_path()) up = up.parent_path();
         if (!up.empty() && fs::exists(up, ec) && !fs::is_directory(up, ec))
-            throw InputError(out + ": '" + up.string() + "' is a file, not a folder");
+            throw InputError(name + ": '" + up.string() + "' is a file, not a folder");
     }
 }
 
