@@ -17,6 +17,8 @@ find_package(CLI11 QUIET CONFIG)
 find_package(nlohmann_json 3 REQUIRED)
 # Spectra (header-only): the Lanczos eigen-solver for the biharmonic distance's eigenpairs.
 find_package(spectra REQUIRED CONFIG)
+# nanoflann (header-only): k-d trees; voxelize measures the maximal radius with one.
+find_package(nanoflann REQUIRED CONFIG)
 # Debian ships OpenVDB's Find module, not a config file.
 find_path(OPENVDB_FINDMODULE_DIR FindOpenVDB.cmake
           PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB
@@ -51,7 +53,7 @@ add_library(topomatch STATIC
   src/progress.cpp)
 target_include_directories(topomatch PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(topomatch PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen
-                      PRIVATE OpenMeshCore Spectra::Spectra nlohmann_json::nlohmann_json)
+                      PRIVATE OpenMeshCore Spectra::Spectra nanoflann::nanoflann nlohmann_json::nlohmann_json)
 target_compile_options(topomatch PRIVATE ${TM_WARNINGS})
 
 add_executable(topomatch_cli src/cli/main.cpp src/cli/report.cpp)
@@ -84,7 +86,7 @@ if(TOPOMATCH_FUZZ)
   add_executable(fuzz_mesh tests/fuzz/fuzz_mesh.cpp src/io.cpp src/mesh.cpp)
   target_link_libraries(fuzz_mesh PRIVATE OpenMeshCore Eigen3::Eigen)
   add_executable(fuzz_vdb tests/fuzz/fuzz_vdb.cpp src/field.cpp src/io.cpp src/mesh.cpp src/voxelize.cpp)
-  target_link_libraries(fuzz_vdb PRIVATE OpenVDB::openvdb TBB::tbb Eigen3::Eigen OpenMeshCore)
+  target_link_libraries(fuzz_vdb PRIVATE OpenVDB::openvdb TBB::tbb Eigen3::Eigen OpenMeshCore nanoflann::nanoflann)
   foreach(t fuzz_mesh fuzz_vdb)
     target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
     target_compile_options(${t} PRIVATE ${TM_FUZZ_FLAGS})

@@ -136,12 +136,11 @@ struct Domain {
     }
 };
 
-Domain innerDomain(const openvdb::FloatTree& sdf) {
+/// The interior voxels, from the voxelization's mask (a BoolTree of voxels, no tiles).
+Domain innerDomain(const openvdb::BoolTree& interior) {
     Domain d;
-    for (auto leaf = sdf.cbeginLeaf(); leaf; ++leaf) {
-        LeafMask m;
-        for (auto it = leaf->cbeginValueOn(); it; ++it)
-            if (*it < 0.f) m.setOn(it.pos());
+    for (auto leaf = interior.cbeginLeaf(); leaf; ++leaf) {
+        const LeafMask& m = leaf->getValueMask();
         if (m.isOff()) continue;
         d.origin.push_back(leaf->origin());
         d.mask.push_back(m);
@@ -741,7 +740,7 @@ Domain sideDomain(const Voxelization& vox, const FieldOptions& opt, openvdb::Coo
     };
     if (opt.side == Side::Inner) {
         require(double(vox.interior_voxels));
-        return innerDomain(sdf);
+        return innerDomain(vox.interior ? vox.interior->tree() : interiorMask(*vox.sdf)->tree());
     }
     sdf.evalActiveVoxelBoundingBox(box);
     const openvdb::Coord dim = box.dim();

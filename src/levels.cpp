@@ -83,6 +83,8 @@ openvdb::FloatGrid::Ptr levelGrid(const Field& f) {
     const float bg = inner ? float(-3.0 * f.voxel_size / f.rho) : float(-2.0 * std::max(1.0, f.vmax));
     auto tree = std::make_shared<openvdb::FloatTree>(f.sdf->tree(), bg, openvdb::TopologyCopy());
     tree->topologyUnion(f.density->tree());
+    // Outer side: the shape's inside beyond the sdf's narrow band must read as inside too.
+    if (!inner) tree->topologyUnion(interiorMask(*f.sdf)->tree());
     tree->voxelizeActiveTiles();
     const float invRho = float(f.unit / f.rho); // sdf values are in grid units
     openvdb::tree::LeafManager<openvdb::FloatTree> leaves(*tree);
@@ -96,7 +98,8 @@ openvdb::FloatGrid::Ptr levelGrid(const Field& f) {
                 value = inner ? vAcc.getValue(ijk) : -vAcc.getValue(ijk);
             } else {
                 const float phi = phiAcc.getValue(ijk);
-                // Inner: outside voxels (φ ≥ 0). Outer: inside voxels (φ < 0); outside the box → bg.
+                // Inner: outside voxels (φ ≥ 0). Outer: inside voxels (φ < 0, −background beyond
+                // the band: positive either way); outside the box → bg.
                 value = (inner || phi < 0.f) ? -phi * invRho : bg;
             }
             it.setValue(value);

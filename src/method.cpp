@@ -41,9 +41,9 @@ double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::
 std::string sweepParameters(Side side, const MethodOptions& o) {
     char buf[200];
     if (side == Side::Inner)
-        std::snprintf(buf, sizeof buf, "v1 inner voxels=%zu tol=%.3g step=%.6g", o.voxels, o.tolerance, o.step);
+        std::snprintf(buf, sizeof buf, "v2 inner voxels=%zu tol=%.3g step=%.6g", o.voxels, o.tolerance, o.step);
     else
-        std::snprintf(buf, sizeof buf, "v1 outer box_voxels=%zu padding=%.6g tol=%.3g step=%.6g", o.outer_voxels,
+        std::snprintf(buf, sizeof buf, "v2 outer box_voxels=%zu padding=%.6g tol=%.3g step=%.6g", o.outer_voxels,
                       o.padding, o.tolerance, o.step);
     return buf;
 }

@@ -23,10 +23,38 @@ TEST_CASE("voxel target and maximal radius of a ball") {
     CHECK(v.voxel_size == doctest::Approx(std::cbrt(4.0 / 3.0 * M_PI / 100000)).epsilon(0.01));
     CHECK(v.rho == doctest::Approx(1.0).epsilon(0.02));
     CHECK(v.sdf->getGridClass() == openvdb::GRID_LEVEL_SET);
-    // Distances are in world units: one voxel inside the surface along +x.
+    // Distances are in world units: two voxels inside the surface along +x.
     const auto acc = v.sdf->getConstAccessor();
-    const openvdb::Coord c = v.sdf->transform().worldToIndexCellCentered(openvdb::Vec3d(0.5, 0, 0));
-    CHECK(acc.getValue(c) == doctest::Approx(-0.5).epsilon(0.05));
+    const double h = v.voxel_size;
+    const openvdb::Coord c = v.sdf->transform().worldToIndexCellCentered(openvdb::Vec3d(1.0 - 2.0 * h, 0, 0));
+    const double x = v.sdf->transform().indexToWorld(c).x();
+    CHECK(acc.getValue(c) == doctest::Approx(x - 1.0).epsilon(0.02));
+    // A narrow band: 3 voxels of distance on each side, −3h beyond it inside, and the interior
+    // as a mask of its own.
+    CHECK(acc.getValue(v.sdf->transform().worldToIndexCellCentered(openvdb::Vec3d(0, 0, 0))) ==
+          doctest::Approx(-3.0 * h).epsilon(1e-4));
+    CHECK(v.sdf->activeVoxelCount() < v.interior_voxels);
+    CHECK(v.interior->activeVoxelCount() == v.interior_voxels);
+}
+
+TEST_CASE("the maximal radius without filling the interior: a ball, a capsule and a box") {
+    // The ball at the paper's size: within 0.5% of 1 (the largest distance of a voxel centre).
+    const Voxelization ball = vox(makeSphere(1.0, 6), 500000);
+    CHECK(ball.rho == doctest::Approx(1.0).epsilon(0.005));
+    // A capsule of radius 0.3: its axis is 0.3 from the surface wherever a voxel centre falls.
+    const Voxelization capsule = vox(makeCapsuleUnion({{{-1, 0, 0}, {1, 0, 0}, 0.3}}, 0.02), 100000);
+    CHECK(capsule.rho == doctest::Approx(0.3).epsilon(0.01));
+    // An axis-aligned box 2 × 1 × 0.6: the largest distance is 0.3, all along the mid-plane's
+    // central rectangle (many voxels tie, each exact).
+    Mesh box;
+    box.vertices = {{-1, -0.5, -0.3}, {1, -0.5, -0.3}, {1, 0.5, -0.3}, {-1, 0.5, -0.3},
+                    {-1, -0.5, 0.3},  {1, -0.5, 0.3},  {1, 0.5, 0.3},  {-1, 0.5, 0.3}};
+    box.faces = {{0, 2, 1}, {0, 3, 2}, {4, 5, 6}, {4, 6, 7}, {0, 1, 5}, {0, 5, 4},
+                 {1, 2, 6}, {1, 6, 5}, {2, 3, 7}, {2, 7, 6}, {3, 0, 4}, {3, 4, 7}};
+    VoxelizeOptions o;
+    o.voxel_size = 0.6 / 31.0; // voxel centres on the mid-plane z = 0
+    const Voxelization b = voxelize(box, o);
+    CHECK(b.rho == doctest::Approx(0.3).epsilon(1e-4));
 }
 
 TEST_CASE("a fixed voxel size is honoured") {
