@@ -1,4 +1,4 @@
-// Vertex maps as text: "# comments", then "source target" lines (DESIGN §6).
+// Vertex maps as text: "# comments", then "source target" lines (design §7).
 #include "topomatch/io.h"
 
 #include <charconv>

@@ -1,4 +1,4 @@
-// topomatch/assignment.h — minimum-cost bipartite matching (the EM matcher's M-step, DESIGN §4).
+// topomatch/assignment.h — minimum-cost bipartite matching (the EM matcher's M-step, design §4).
 //
 // solveAssignment() takes a dense n×m cost matrix (n ≤ m) and assigns every row a distinct
 // column so that the total cost is minimal: shortest augmenting paths with dual potentials

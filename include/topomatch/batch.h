@@ -9,7 +9,7 @@
 // runBatch() matches the pairs with matchShapes() (method.h), `jobs` of them at once in one
 // TBB arena, all sharing one SweepCache so that each shape's fields are solved once (and kept
 // in `cache_dir` for later runs). For each pair it writes, into `out_dir`,
-//     NAME.txt, NAME.sparse.txt   the dense and sparse maps (DESIGN §6),
+//     NAME.txt, NAME.sparse.txt   the dense and sparse maps (design §7),
 //     NAME.json                   the pair's record, written last: the pair is done,
 // and, with `pictures`, NAME/ with the files of pictures.h. A pair whose record exists with
 // the same inputs (file digests) and options is not run again but read back (resumed): an

@@ -1,4 +1,4 @@
-// topomatch/biharmonic.h — biharmonic distances (Lipman, Rustamov & Funkhouser 2010; DESIGN §4).
+// topomatch/biharmonic.h — biharmonic distances (Lipman, Rustamov & Funkhouser 2010; design §4).
 //
 // d_B(x, y)² = Σ_{k=1..K} (φ_k(x) − φ_k(y))² / λ_k², where L φ = λ M φ for the cotangent
 // Laplacian L and the lumped (barycentric) mass matrix M, and the φ_k are the first K

@@ -1,4 +1,4 @@
-// topomatch/field.h — the curvature-sensitive distance field v (DESIGN §2), deflation or inflation.
+// topomatch/field.h — the curvature-sensitive distance field v (design §2), deflation or inflation.
 //
 // solveField() solves  -Δv + v/ρ² = 1/ρ²  with v = 0 on the surface, on the voxels of one side
 // of a Voxelization: the interior (Side::Inner, deflation) or the exterior inside the shape's

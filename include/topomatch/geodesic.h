@@ -1,4 +1,4 @@
-// topomatch/geodesic.h — geodesic distances on triangle meshes (for the matcher, DESIGN §4).
+// topomatch/geodesic.h — geodesic distances on triangle meshes (for the matcher, design §4).
 //
 // GeodesicSolver computes distances from one or more source vertices to every vertex by fast
 // marching: vertices are accepted in order of distance (a heap, as Dijkstra), and a vertex is
@@ -72,7 +72,7 @@ public:
     /// same numbers.
     NearDistances nearDistances(const std::vector<int>& sources, double radius) const;
 
-    /// What the matcher needs (DESIGN §4): each sample's distances to all vertices, and the
+    /// What the matcher needs (design §4): each sample's distances to all vertices, and the
     /// symmetric matrix between the samples (entry (k, l), k < l, from row k).
     SampleDistances sampleDistances(const std::vector<int>& samples) const;
 

@@ -95,7 +95,7 @@ std::string meshDigest(const Mesh& mesh);
 /// Writes text atomically.
 void writeTextFile(const std::string& path, const std::string& text);
 
-/// Writes a vertex map (DESIGN §6): `#` lines from `comments` (one per line, '#' added),
+/// Writes a vertex map (design §7): `#` lines from `comments` (one per line, '#' added),
 /// then "source target" per entry, 0-based; entries with target −1 are left out.
 void writeMap(const std::string& path, const std::vector<int>& targetOf, const std::vector<std::string>& comments = {});
 /// The same for explicit pairs (the sparse sample map).

@@ -1,4 +1,4 @@
-// topomatch/levels.h — level surfaces of the field and their topology (DESIGN §3).
+// topomatch/levels.h — level surfaces of the field and their topology (design §3).
 //
 // Level t ∈ [0,1] maps to the field value c(t) = vmax·(e^{4t} − 1)/(e^4 − 1). The form at
 // level t is {v > c} on the inner side (deflated) and the shape ∪ {v < c} on the outer side

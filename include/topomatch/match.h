@@ -1,4 +1,4 @@
-// topomatch/match.h — the EM isometric matcher of Sahillioglu & Yemez (DESIGN §4).
+// topomatch/match.h — the EM isometric matcher of Sahillioglu & Yemez (design §4).
 //
 // matchMeshes() samples both surfaces by geodesic farthest points, measures the distances
 // between the samples (geodesic by fast marching, or biharmonic), embeds each sample set by

@@ -1,4 +1,4 @@
-// topomatch/method.h — the whole method of the paper, end to end (DESIGN §1).
+// topomatch/method.h — the whole method of the paper, end to end (design §1).
 //
 // matchShapes() voxelizes both meshes, solves the deflation (inner) or inflation (outer)
 // field of each, sweeps their level surfaces, selects the comparable pair of levels
@@ -10,7 +10,7 @@
 // ones only when the genera at t = 0 differ); Inner/Outer force a side; None matches the
 // input meshes directly (the baselines). Shapes whose surfaces have equal genus at t = 0 are
 // matched as they are. When no comparable levels exist the result has found = false.
-// LevelChoice::Consensus (an option; First is DESIGN §3) matches several levels of the
+// LevelChoice::Consensus (an option; First is design §3) matches several levels of the
 // selected genus and keeps the first unless its map is outvoted by the others'.
 //
 // Fields and their level tables are cached by mesh content and options in a SweepCache
@@ -40,7 +40,7 @@ namespace topomatch {
 
 enum class SideMode { Auto, Inner, Outer, None };
 
-/// Which of the comparable levels is matched. First: DESIGN §3, the smallest t of the
+/// Which of the comparable levels is matched. First: design §3, the smallest t of the
 /// smallest common genus. Consensus: the EM runs on several levels of that genus (the first
 /// and every `consensus_spacing` deeper, up to `consensus_levels` of them), each sample map is
 /// carried to the input meshes, and the level whose map agrees best with the others wins: a
@@ -161,7 +161,7 @@ std::string sparseMapPath(const std::string& mapPath);
 /// One line describing the result (side, levels, genus, samples, D_iso), for map headers.
 std::string describeResult(const MethodResult& r);
 
-/// Writes the dense map to `mapPath` and the sparse one to sparseMapPath(mapPath) (DESIGN §6),
+/// Writes the dense map to `mapPath` and the sparse one to sparseMapPath(mapPath) (design §7),
 /// each atomically, under the given `#` comment lines.
 void writeMethodMaps(const std::string& mapPath, const MethodResult& r, const std::vector<std::string>& comments);
 

@@ -1,4 +1,4 @@
-// topomatch/sampling.h — evenly spaced samples by geodesic farthest-point sampling (DESIGN §4.1).
+// topomatch/sampling.h — evenly spaced samples by geodesic farthest-point sampling (design §4).
 //
 // farthestPointSamples() picks N vertices: the first is the vertex geodesically farthest from
 // a start vertex (for a Mesh: the vertex farthest from the centroid, so that the samples do

@@ -1,4 +1,4 @@
-// topomatch/select.h — choosing the comparable forms of two shapes (DESIGN §3).
+// topomatch/select.h — choosing the comparable forms of two shapes (design §3).
 //
 // Given the level sweeps of two shapes on one side, selectLevels() picks the pair of levels at
 // which both surfaces are closed 2-manifolds of equal genus:

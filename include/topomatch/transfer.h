@@ -1,4 +1,4 @@
-// topomatch/transfer.h — carrying a sparse map to whole meshes (DESIGN §4, "Transfer").
+// topomatch/transfer.h — carrying a sparse map to whole meshes (design §5).
 //
 // closestVertices() carries vertices of one surface (a level surface's samples) to the nearest
 // vertices of another (the input mesh). denseMap() extends a map between matched anchors to

@@ -1,4 +1,4 @@
-// topomatch command line: a thin layer over the library (DESIGN §6).
+// topomatch command line: a thin layer over the library (design §8).
 #include "report.h"
 
 #include "topomatch/batch.h"
