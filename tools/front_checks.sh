@@ -6,7 +6,7 @@
 set -euo pipefail
 data=${1:?usage: front_checks.sh DATA_DIR [OUT_DIR]}
 out=${2:-$(mktemp -d)}
-bin=$(dirname "$0")/../build/topomatch
+bin=${TOPOMATCH:-$(dirname "$0")/../build/topomatch}
 mkdir -p "$out"
 
 run() { # name mesh side

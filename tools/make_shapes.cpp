@@ -1,16 +1,33 @@
-// Writes the project's own small test shapes into a directory (what data/ holds).
+// Writes the project's own small test shapes into a directory (what data/ holds), or one
+// icosphere of radius 1 (for benchmarks).
 //   make_shapes DIR
+//   make_shapes --sphere SUBDIVISIONS OUT.off     (5: 20,480 triangles)
 #include "topomatch/io.h"
 #include "topomatch/shapes.h"
 
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 using namespace topomatch;
 
 int main(int argc, char** argv) {
+    if (argc == 4 && std::string(argv[1]) == "--sphere") {
+        const int n = std::atoi(argv[2]);
+        if (n < 0 || n > 8) {
+            std::fprintf(stderr, "make_shapes: --sphere %s: subdivisions 0 to 8\n", argv[2]);
+            return 2;
+        }
+        try {
+            writeMesh(argv[3], makeSphere(1.0, n));
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "make_shapes: %s\n", e.what());
+            return 2;
+        }
+        return 0;
+    }
     if (argc != 2) {
-        std::fprintf(stderr, "usage: make_shapes DIR\n");
+        std::fprintf(stderr, "usage: make_shapes DIR | make_shapes --sphere SUBDIVISIONS OUT.off\n");
         return 2;
     }
     const std::string dir = argv[1];
