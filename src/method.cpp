@@ -628,8 +628,13 @@ std::string sparseMapPath(const std::string& mapPath) {
 
 std::string describeResult(const MethodResult& r) {
     char line[240];
-    std::snprintf(line, sizeof line, "side %s, levels t = %.2f / %.2f, genus %d, %zu samples, D_iso %.6f", r.side.c_str(),
-                  r.levels.source_t, r.levels.target_t, r.levels.genus, r.source_samples.size(), r.surface_match.d_iso);
+    if (r.levels.genus >= 0)
+        std::snprintf(line, sizeof line, "side %s, levels t = %.2f / %.2f, genus %d, %zu samples, D_iso %.6f",
+                      r.side.c_str(), r.levels.source_t, r.levels.target_t, r.levels.genus, r.source_samples.size(),
+                      r.surface_match.d_iso);
+    else // --side none: no level was looked at
+        std::snprintf(line, sizeof line, "side none (the input meshes), %zu samples, D_iso %.6f", r.source_samples.size(),
+                      r.surface_match.d_iso);
     return line;
 }
 

@@ -112,7 +112,7 @@ TEST_CASE("the demo pair at the defaults: arms map to the arms of the same side"
         if (figurePartOf(glued.vertices[v], capsules) == Tail) y += free.vertices[std::size_t(r.dense[v])].y(), ++n;
     MESSAGE("the tail's images: mean y " << y / std::max(n, 1)); // measured −0.28
     CHECK(y / std::max(n, 1) < -0.15);
-    // Measured: 0.80, 0.88, 0, 0.89.
+    // Measured: 0.80, 0.88, 0, 0.89; with the exact maximal radius 0.78, 0.84, 0, 0.95.
     CHECK(all > 0.7);
     CHECK(upperArms > 0.8);
     CHECK(swapped < 0.05);

@@ -237,10 +237,15 @@ int runMatch(const MatchArgs& a, const Common& c) {
     p.end();
 
     if (!c.json.empty()) report();
-    if (!c.quiet)
-        std::printf("%s: side %s (%s), levels t = %.2f / %.2f, genus %d; %zu vertices mapped, %zu samples, D_iso %.4f\n",
-                    a.output.c_str(), r.side.c_str(), r.side_reason.c_str(), r.levels.source_t, r.levels.target_t,
-                    r.levels.genus, r.dense.size(), r.source_samples.size(), r.surface_match.d_iso);
+    if (!c.quiet) {
+        char levels[80] = "";
+        if (r.levels.genus >= 0) // --side none looks at no level
+            std::snprintf(levels, sizeof levels, ", levels t = %.2f / %.2f, genus %d", r.levels.source_t,
+                          r.levels.target_t, r.levels.genus);
+        std::printf("%s: side %s (%s)%s; %zu vertices mapped, %zu samples, D_iso %.4f\n", a.output.c_str(),
+                    r.side.c_str(), r.side_reason.c_str(), levels, r.dense.size(), r.source_samples.size(),
+                    r.surface_match.d_iso);
+    }
     return 0;
 }
 
