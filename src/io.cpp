@@ -504,8 +504,10 @@ Mesh readPly(const std::string& path, MeshAttributes* attributes) {
                             if (axis[a] == int(k)) p[a] = x;
                         for (int c = 0; c < 3; ++c)
                             if (channel[c] == int(k)) // float channels run 0..1, integer ones 0..255
-                                rgb[std::size_t(c)] = std::uint8_t(std::clamp(
-                                    prop.type.kind == PlyType::Float ? 255.0 * x : x, 0.0, 255.0) + 0.5);
+                                rgb[std::size_t(c)] = std::uint8_t(
+                                    std::isfinite(x)
+                                        ? std::clamp(prop.type.kind == PlyType::Float ? 255.0 * x : x, 0.0, 255.0) + 0.5
+                                        : 0.0);
                     }
                     if (isEdge)
                         for (int c = 0; c < 2; ++c)
@@ -868,11 +870,14 @@ void writeMesh(const std::string& path, const Mesh& mesh,
     writeAtomically(path, [&](const std::string& tmp) {
         std::ofstream out(tmp, std::ios::binary);
         out.precision(wide ? 17 : 9);
+        // Text: 9 digits of the float itself (they read back to the same float, so a copy keeps
+        // meshDigest()), or 17 of the double.
+        const auto coordinate = [wide](double x) { return wide ? x : double(float(x)); };
         if (ext == ".obj") {
             out << "# topomatch\n";
             for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
                 const auto& p = mesh.vertices[i];
-                out << "v " << p.x() << ' ' << p.y() << ' ' << p.z();
+                out << "v " << coordinate(p.x()) << ' ' << coordinate(p.y()) << ' ' << coordinate(p.z());
                 if (withColor)
                     out << ' ' << colors[i][0] / 255.0 << ' ' << colors[i][1] / 255.0 << ' ' << colors[i][2] / 255.0;
                 out << '\n';
@@ -883,7 +888,7 @@ void writeMesh(const std::string& path, const Mesh& mesh,
             out << (withColor ? "COFF\n" : "OFF\n") << mesh.vertices.size() << ' ' << mesh.faces.size() << " 0\n";
             for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
                 const auto& p = mesh.vertices[i];
-                out << p.x() << ' ' << p.y() << ' ' << p.z();
+                out << coordinate(p.x()) << ' ' << coordinate(p.y()) << ' ' << coordinate(p.z());
                 if (withColor) out << ' ' << int(colors[i][0]) << ' ' << int(colors[i][1]) << ' ' << int(colors[i][2]) << " 255";
                 out << '\n';
             }

@@ -188,18 +188,57 @@ double maximalRadiusVoxels(const openvdb::BoolTree& interior, const Soup& s, dou
             }
     std::vector<float>().swap(g);
 
-    // Triangles in voxel units (the grid's index space before its translation).
-    Centroids cs;
-    cs.c.reserve(s.triangles.size());
-    double spread = 0.0;
+    // Triangles in voxel units (the grid's index space before its translation). Only those on
+    // the surface of the solid count: a self-intersecting mesh or overlapping parts leave
+    // triangles inside it, which are no boundary. A surface triangle has a voxel outside among
+    // the 27 around its centroid; an inner one, more than a voxel deep, has none.
     std::vector<Eigen::Vector3d> points(s.points.size());
     for (std::size_t i = 0; i < points.size(); ++i)
         points[i] = Eigen::Vector3d(double(s.points[i].x()), double(s.points[i].y()), double(s.points[i].z())) / h;
     const auto corner = [&](unsigned i) -> const Eigen::Vector3d& { return points[i]; };
-    for (const auto& t : s.triangles) {
-        const Eigen::Vector3d a = corner(t.x()), b = corner(t.y()), c = corner(t.z()), m = (a + b + c) / 3.0;
-        cs.c.push_back(m);
-        spread = std::max({spread, (a - m).norm(), (b - m).norm(), (c - m).norm()});
+    std::vector<std::size_t> surface;
+    std::vector<double> radius;
+    {
+        openvdb::tree::ValueAccessor<const openvdb::BoolTree> inside(interior);
+        for (std::size_t k = 0; k < s.triangles.size(); ++k) {
+            const auto& t = s.triangles[k];
+            const Eigen::Vector3d a = corner(t.x()), b = corner(t.y()), c = corner(t.z()), m = (a + b + c) / 3.0;
+            const openvdb::Coord centre(int(std::lround(m.x())), int(std::lround(m.y())), int(std::lround(m.z())));
+            bool outside = false;
+            for (int dx = -1; dx <= 1 && !outside; ++dx)
+                for (int dy = -1; dy <= 1 && !outside; ++dy)
+                    for (int dz = -1; dz <= 1 && !outside; ++dz)
+                        outside = !inside.isValueOn(centre + openvdb::Coord(dx, dy, dz));
+            if (!outside) continue;
+            surface.push_back(k);
+            radius.push_back(std::max({(a - m).norm(), (b - m).norm(), (c - m).norm()}));
+        }
+    }
+    if (surface.empty()) { // not expected: every triangle then
+        for (std::size_t k = 0; k < s.triangles.size(); ++k) surface.push_back(k), radius.push_back(0.0);
+        for (std::size_t k = 0; k < s.triangles.size(); ++k) {
+            const auto& t = s.triangles[k];
+            const Eigen::Vector3d m = (corner(t.x()) + corner(t.y()) + corner(t.z())) / 3.0;
+            radius[k] = std::max({(corner(t.x()) - m).norm(), (corner(t.y()) - m).norm(), (corner(t.z()) - m).norm()});
+        }
+    }
+    // A few large triangles (a capped hole's fan) would widen every search: they are measured
+    // against every candidate instead, and the tree holds the others.
+    std::vector<double> sorted = radius;
+    std::nth_element(sorted.begin(), sorted.begin() + std::ptrdiff_t(sorted.size() / 2), sorted.end());
+    const double large = std::max(4.0 * sorted[sorted.size() / 2], 1.0);
+    Centroids cs;
+    std::vector<std::size_t> treeTriangle, bigTriangle;
+    double spread = 0.0;
+    for (std::size_t j = 0; j < surface.size(); ++j) {
+        if (radius[j] > large) {
+            bigTriangle.push_back(surface[j]);
+            continue;
+        }
+        const auto& t = s.triangles[surface[j]];
+        cs.c.push_back((corner(t.x()) + corner(t.y()) + corner(t.z())) / 3.0);
+        treeTriangle.push_back(surface[j]);
+        spread = std::max(spread, radius[j]);
     }
     CentroidTree tree(3, cs, nanoflann::KDTreeSingleIndexAdaptorParams(16));
     tree.buildIndex();
@@ -213,10 +252,12 @@ double maximalRadiusVoxels(const openvdb::BoolTree& interior, const Soup& s, dou
             found.clear();
             tree.radiusSearch(q.data(), radius * radius, found, nanoflann::SearchParams(32, 0.f, false));
             double d = reach[k]; // no triangle nearer than the voxel outside: keep that bound
-            for (const auto& [t, unused] : found) {
+            const auto measure = [&](std::size_t t) {
                 const auto& tri = s.triangles[t];
                 d = std::min(d, pointTriangleDistance(q, corner(tri.x()), corner(tri.y()), corner(tri.z())));
-            }
+            };
+            for (const auto& [j, unused] : found) measure(treeTriangle[j]);
+            for (std::size_t t : bigTriangle) measure(t);
             exact[k] = d;
         }
     });
@@ -282,11 +323,14 @@ Voxelization voxelize(const Mesh& input, const VoxelizeOptions& opt) {
     }
     if (opt.max_memory > 0) {
         const double expected = fixedSize ? volume / (h * h * h) : double(opt.target_voxels);
-        const double bytes = expected * double(kVoxelizeBytesPerVoxel);
+        // Beside the voxels: the distance transform's 4 bytes per voxel of the bounding box
+        // (a thin diagonal rod's box is far larger than its interior).
+        const Eigen::Vector3d cells = ((hi - lo) / h).array() + 3.0;
+        const double bytes = expected * double(kVoxelizeBytesPerVoxel) + 4.0 * cells.prod();
         if (bytes > double(opt.max_memory)) {
             char msg[200];
             std::snprintf(msg, sizeof msg,
-                          "voxelizing needs about %.3g GB for %.0f million interior voxels, more than the %.3g GB "
+                          "voxelizing needs about %.3g GB for %.4g million interior voxels, more than the %.3g GB "
                           "allowed (use fewer --voxels or raise --max-memory)",
                           bytes / 1e9, expected / 1e6, double(opt.max_memory) / 1e9);
             throw InputError(msg);

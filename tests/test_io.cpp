@@ -349,7 +349,8 @@ TEST_CASE("checkOutputs refuses an output that is an input, a folder or given tw
 
 TEST_CASE("a mesh's digest survives writing in every format and changes with one vertex") {
     TempDir dir;
-    const Mesh m = makeTorus(1.0, 0.3, 12, 8);
+    // 64 × 32: dozens of its coordinates would not survive 9 digits of the double in text.
+    const Mesh m = makeTorus(1.0, 0.3, 64, 32);
     const std::string d = meshDigest(m);
     for (const char* f : {"t.off", "t.obj", "t.ply"}) {
         writeMesh(dir / f, m);

@@ -110,6 +110,12 @@ TEST_CASE("overlapping closed parts give the volume of their union") {
     // Union of two unit balls whose centres are 1 apart: 2·(4/3)π − lens(π·5/12).
     const double union_ = 2.0 * 4.0 / 3.0 * M_PI - 5.0 * M_PI / 12.0;
     CHECK(double(v.interior_voxels) * std::pow(0.04, 3) == doctest::Approx(union_).epsilon(0.03));
+    // The union's maximal radius is 1 (a unit ball fits around either centre). The triangles of
+    // each sphere inside the other are no boundary and are not measured to (they pass through
+    // the other centre, so measured to them it would be about 0.5). Measured: 0.900: the nearest
+    // voxel the level set puts outside is 0.94 from the best centre, short of 1.
+    CHECK(v.rho > 0.85);
+    CHECK(v.rho < 1.0 + 1e-9);
 }
 
 TEST_CASE("meshes far from the origin voxelize like centred ones") {

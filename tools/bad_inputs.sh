@@ -31,7 +31,10 @@ head -c 2000 in/ok.vdb > in/cut.vdb
 cp "$data/torus.off" in/ring.off
 cp "$data/torus.off" in/ring.sparse.off
 cp "$data/sphere.off" in/ball.off
+# The ring again, twice as large: the same vertex count, so a swapped map's indices fit.
+awk 'NR == 2 { n = $1 } NR > 2 && NR <= n + 2 { $1 *= 2; $2 *= 2; $3 *= 2 } { print }' in/ring.off > in/ring2.off
 "$bin" match in/ball.off in/ring.off -o in/map.txt --side none --samples 20 -q
+"$bin" match in/ring.off in/ring2.off -o in/rings.txt --side none --samples 20 -q
 
 failed=0
 # row EXPECTED_EXIT EXPECTED_FILES_LEFT DESCRIPTION ARGS...: out/ is emptied first; the inputs in
@@ -104,7 +107,7 @@ row 2 0 "batch: bad pairs file" batch in/t.xyz --out-dir out
 row 2 0 "batch: --out-dir is a file" batch in/t.xyz --out-dir in/ball.off
 row 2 0 "eval: map index out of range" eval --source "$data/torus.off" --target "$data/torus.off" --map in/idx.off --gt identity
 row 2 0 "eval: missing map" eval --source in/ball.off --target in/ring.off --map in/nosuch.txt --gt identity
-row 2 0 "eval: source and target swapped" eval --source in/ring.off --target in/ball.off --map in/map.txt --gt identity
+row 2 0 "eval: source and target swapped" eval --source in/ring2.off --target in/ring.off --map in/rings.txt --gt identity
 row 2 0 "eval: a map of other meshes" eval --source in/ball.off --target "$data/double_torus.off" --map in/map.txt --gt identity
 row 2 0 "eval: --json onto the map" eval --source in/ball.off --target in/ring.off --map in/map.txt --gt identity --json in/map.txt
 exit $failed

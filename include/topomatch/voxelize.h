@@ -10,7 +10,8 @@
 // distance from an interior voxel centre to the mesh), which the field of both sides uses,
 // without filling the interior: an exact squared-distance transform of the interior mask bounds
 // every voxel's distance to within two voxels, and the few voxels that can hold the maximum get
-// their exact distance to the mesh's triangles (a k-d tree of the triangles' centroids).
+// their exact distance to the mesh's surface triangles (a k-d tree of their centroids; the
+// triangles a self-intersecting mesh leaves inside the solid are no surface and are skipped).
 //
 // The voxel size is either given or chosen so that the interior holds about `target_voxels`
 // voxels (h = cbrt(volume / N)).
@@ -34,7 +35,8 @@ struct VoxelizeOptions {
     int band = 3;                       ///< voxels of distance kept on each side of the surface
     bool cap_holes = true;              ///< close boundary loops before voxelizing
     /// Refuse (InputError) before voxelizing when about kVoxelizeBytesPerVoxel per interior
-    /// voxel would exceed this many bytes; 0 = no limit.
+    /// voxel, plus 4 bytes per voxel of the bounding box (the distance transform), would exceed
+    /// this many bytes; 0 = no limit.
     std::size_t max_memory = 0;
 };
 

@@ -256,7 +256,10 @@ int runBatch(const BatchArgs& a, const Common& c) {
     checkOutputs({c.json}, {a.pairs});
     BatchOptions o;
     o.pairs_file = a.pairs;
-    o.extra_outputs = {c.json};
+    // --json gets a copy of the summary, unless it names the summary itself.
+    const std::string summary = (fs::path(a.method.outDir) / "summary.json").string();
+    const bool copy = !c.json.empty() && fs::weakly_canonical(fs::absolute(c.json)) != fs::weakly_canonical(fs::absolute(summary));
+    if (copy) o.extra_outputs = {c.json};
     o.method = methodOptions(a.method);
     o.out_dir = a.method.outDir;
     o.cache_dir = a.method.cache.empty() ? (fs::path(a.method.outDir) / "cache").string() : a.method.cache;
@@ -277,7 +280,7 @@ int runBatch(const BatchArgs& a, const Common& c) {
         p.message(line);
     };
     const BatchSummary s = runBatch(pairs, o);
-    if (!c.json.empty()) { // the summary again, where asked
+    if (copy) { // the summary again, where asked
         std::ifstream in(fs::path(o.out_dir) / "summary.json");
         std::ostringstream text;
         text << in.rdbuf();
@@ -294,7 +297,12 @@ int runBatch(const BatchArgs& a, const Common& c) {
 }
 
 int runEval(const EvalArgs& a, const Common& c) {
-    checkOutputs({c.json}, {a.source, a.target, a.map, sparseMapPath(a.map)});
+    std::vector<std::string> inputs = {a.source, a.target, a.map, sparseMapPath(a.map)};
+    if (const auto colon = a.gt.find(':'); colon != std::string::npos) { // vts:A,B[,PAIRS], topkids:DIR
+        std::istringstream parts(a.gt.substr(colon + 1));
+        for (std::string part; std::getline(parts, part, ',');) inputs.push_back(part);
+    }
+    checkOutputs({c.json}, inputs);
     Progress p(c.quiet);
     p.begin("read");
     const Mesh source = readMesh(a.source), target = readMesh(a.target);
@@ -417,7 +425,8 @@ int runField(const FieldArgs& a, const Common& c) {
 }
 
 int runLevels(const LevelsArgs& a, const Common& c) {
-    if (!(a.step > 0.0 && a.step <= 1.0)) throw InputError("--step must be in (0, 1]");
+    // Level files are named with three decimals of t: finer steps would give two the same name.
+    if (!(a.step >= 0.001 && a.step <= 1.0)) throw InputError("--step must be between 0.001 and 1");
     if (a.format != "ply" && a.format != "obj" && a.format != "off")
         throw InputError("--format must be ply, obj or off");
     std::vector<std::string> outputs = {c.json};

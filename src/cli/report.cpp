@@ -59,7 +59,8 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
         const auto one = [](int x) { return x < 0 ? Json(nullptr) : Json(x); };
         return Json{{"source", one(g.source)}, {"target", one(g.target)}};
     };
-    // Each side's t = 0 surfaces (null: that side was not solved), and the meshes' own genus.
+    // Each side's t = 0 surfaces (null: that side was not solved, or neither surface is a closed
+    // manifold there), and the meshes' own genus.
     j["genus_at_zero"] = {{"inner", r.inner_genus_at_zero.source < 0 && r.inner_genus_at_zero.target < 0
                                         ? Json(nullptr)
                                         : genera(r.inner_genus_at_zero)},
