@@ -320,12 +320,7 @@ void checkBatchFiles(const std::vector<BatchPair>& pairs, const BatchOptions& o)
             for (const std::string& f : pictureFiles((dir / p.name).string())) outputs.push_back(f);
         inputs.push_back(p.source);
         inputs.push_back(p.target);
-        // The files of a ground-truth spec ("vts:A,B[,PAIRS]", "topkids:DIR" reads files in DIR).
-        const auto colon = p.truth.find(':');
-        if (colon != std::string::npos) {
-            std::istringstream parts(p.truth.substr(colon + 1));
-            for (std::string part; std::getline(parts, part, ',');) inputs.push_back(part);
-        }
+        for (const std::string& f : groundTruthFiles(p.truth)) inputs.push_back(f);
     }
     checkOutputs(outputs, inputs);
 }

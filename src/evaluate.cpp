@@ -228,6 +228,15 @@ GroundTruth topkidsTruth(const std::string& dir, const std::string& sp, const st
 
 } // namespace
 
+std::vector<std::string> groundTruthFiles(const std::string& spec) {
+    std::vector<std::string> files;
+    const auto colon = spec.find(':');
+    if (colon == std::string::npos) return files;
+    std::istringstream parts(spec.substr(colon + 1));
+    for (std::string part; std::getline(parts, part, ',');) files.push_back(part);
+    return files;
+}
+
 GroundTruth parseGroundTruth(const std::string& spec, const std::string& sourcePath, const std::string& targetPath,
                              std::size_t ns, std::size_t nt, const Mesh* sourceMesh, const Mesh* targetMesh) {
     if (spec == "identity") {

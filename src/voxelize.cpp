@@ -196,31 +196,28 @@ double maximalRadiusVoxels(const openvdb::BoolTree& interior, const Soup& s, dou
     for (std::size_t i = 0; i < points.size(); ++i)
         points[i] = Eigen::Vector3d(double(s.points[i].x()), double(s.points[i].y()), double(s.points[i].z())) / h;
     const auto corner = [&](unsigned i) -> const Eigen::Vector3d& { return points[i]; };
-    std::vector<std::size_t> surface;
-    std::vector<double> radius;
+    std::vector<char> onSurface(s.triangles.size(), 0);
     {
         openvdb::tree::ValueAccessor<const openvdb::BoolTree> inside(interior);
         for (std::size_t k = 0; k < s.triangles.size(); ++k) {
             const auto& t = s.triangles[k];
-            const Eigen::Vector3d a = corner(t.x()), b = corner(t.y()), c = corner(t.z()), m = (a + b + c) / 3.0;
+            const Eigen::Vector3d m = (corner(t.x()) + corner(t.y()) + corner(t.z())) / 3.0;
             const openvdb::Coord centre(int(std::lround(m.x())), int(std::lround(m.y())), int(std::lround(m.z())));
-            bool outside = false;
-            for (int dx = -1; dx <= 1 && !outside; ++dx)
-                for (int dy = -1; dy <= 1 && !outside; ++dy)
-                    for (int dz = -1; dz <= 1 && !outside; ++dz)
-                        outside = !inside.isValueOn(centre + openvdb::Coord(dx, dy, dz));
-            if (!outside) continue;
-            surface.push_back(k);
-            radius.push_back(std::max({(a - m).norm(), (b - m).norm(), (c - m).norm()}));
+            for (int dx = -1; dx <= 1 && !onSurface[k]; ++dx)
+                for (int dy = -1; dy <= 1 && !onSurface[k]; ++dy)
+                    for (int dz = -1; dz <= 1 && !onSurface[k]; ++dz)
+                        onSurface[k] = !inside.isValueOn(centre + openvdb::Coord(dx, dy, dz));
         }
     }
-    if (surface.empty()) { // not expected: every triangle then
-        for (std::size_t k = 0; k < s.triangles.size(); ++k) surface.push_back(k), radius.push_back(0.0);
-        for (std::size_t k = 0; k < s.triangles.size(); ++k) {
-            const auto& t = s.triangles[k];
-            const Eigen::Vector3d m = (corner(t.x()) + corner(t.y()) + corner(t.z())) / 3.0;
-            radius[k] = std::max({(corner(t.x()) - m).norm(), (corner(t.y()) - m).norm(), (corner(t.z()) - m).norm()});
-        }
+    const bool any = std::find(onSurface.begin(), onSurface.end(), 1) != onSurface.end(); // else all
+    std::vector<std::size_t> surface;
+    std::vector<double> radius;
+    for (std::size_t k = 0; k < s.triangles.size(); ++k) {
+        if (any && !onSurface[k]) continue;
+        const auto& t = s.triangles[k];
+        const Eigen::Vector3d a = corner(t.x()), b = corner(t.y()), c = corner(t.z()), m = (a + b + c) / 3.0;
+        surface.push_back(k);
+        radius.push_back(std::max({(a - m).norm(), (b - m).norm(), (c - m).norm()}));
     }
     // A few large triangles (a capped hole's fan) would widen every search: they are measured
     // against every candidate instead, and the tree holds the others.

@@ -298,10 +298,7 @@ int runBatch(const BatchArgs& a, const Common& c) {
 
 int runEval(const EvalArgs& a, const Common& c) {
     std::vector<std::string> inputs = {a.source, a.target, a.map, sparseMapPath(a.map)};
-    if (const auto colon = a.gt.find(':'); colon != std::string::npos) { // vts:A,B[,PAIRS], topkids:DIR
-        std::istringstream parts(a.gt.substr(colon + 1));
-        for (std::string part; std::getline(parts, part, ',');) inputs.push_back(part);
-    }
+    for (const std::string& f : groundTruthFiles(a.gt)) inputs.push_back(f);
     checkOutputs({c.json}, inputs);
     Progress p(c.quiet);
     p.begin("read");
