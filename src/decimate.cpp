@@ -64,17 +64,17 @@ struct Candidate {
 
 } // namespace
 
-Decimation decimate(const Mesh& mesh, std::size_t targetVertices) {
+Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonManifold) {
     constexpr double kTurn = 0.5;
     constexpr double kSliver = 0.1;
     const std::size_t n = mesh.vertices.size();
     if (targetVertices >= n || targetVertices < 4) return unchanged(mesh);
     const Topology topology = analyzeTopology(mesh);
-    if (topology.nonmanifold_edges > 0 || topology.nonmanifold_vertices > 0 || topology.vertices != n)
+    if (topology.vertices != n || (!lockNonManifold && (topology.nonmanifold_edges > 0 || topology.nonmanifold_vertices > 0)))
         return unchanged(mesh);
 
     std::vector<std::array<int, 3>> faces = mesh.faces;
-    std::vector<char> faceAlive(faces.size(), 1), alive(n, 1), boundary(n, 0);
+    std::vector<char> faceAlive(faces.size(), 1), alive(n, 1), boundary(n, 0), locked(n, 0);
     std::vector<std::vector<int>> around(n); // faces at each vertex (dead ones dropped lazily)
     for (std::size_t f = 0; f < faces.size(); ++f)
         for (int v : faces[f]) around[std::size_t(v)].push_back(int(f));
@@ -88,7 +88,31 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices) {
             std::size_t j = i;
             while (j < edges.size() && edges[j] == edges[i]) ++j;
             if (j - i == 1) boundary[std::size_t(edges[i].first)] = boundary[std::size_t(edges[i].second)] = 1;
+            if (j - i > 2) locked[std::size_t(edges[i].first)] = locked[std::size_t(edges[i].second)] = 1;
             i = j;
+        }
+    }
+    if (topology.nonmanifold_vertices > 0) {
+        // Vertices whose faces make more than one fan (faces sharing an edge at the vertex).
+        for (std::size_t v = 0; v < n; ++v) {
+            const auto& fs = around[v];
+            std::vector<int> root(fs.size());
+            std::iota(root.begin(), root.end(), 0);
+            const auto find = [&](int x) {
+                while (root[std::size_t(x)] != x) x = root[std::size_t(x)] = root[std::size_t(root[std::size_t(x)])];
+                return x;
+            };
+            for (std::size_t p = 0; p < fs.size(); ++p)
+                for (std::size_t q = p + 1; q < fs.size(); ++q) {
+                    int shared = 0;
+                    for (int x : faces[std::size_t(fs[p])])
+                        for (int y : faces[std::size_t(fs[q])])
+                            shared += x == y && std::size_t(x) != v;
+                    if (shared > 0) root[std::size_t(find(int(p)))] = find(int(q));
+                }
+            int fans = 0;
+            for (std::size_t p = 0; p < fs.size(); ++p) fans += find(int(p)) == int(p);
+            if (fans > 1) locked[v] = 1;
         }
     }
     // Positions relative to the bounding-box centre: a quadric's plane offsets d = -n·p square
@@ -130,6 +154,7 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices) {
     };
     // Both directions of edge uv (a boundary vertex is never moved), the cheaper one queued.
     const auto push = [&](int u, int v) {
+        if (locked[std::size_t(u)] || locked[std::size_t(v)]) return; // non-manifold: kept as it is
         bool uv = !boundary[std::size_t(u)], vu = !boundary[std::size_t(v)];
         if (!uv && !vu) return;
         Candidate a{uv ? cost(u, v) : 0.0, u, std::uint32_t(v)}, b{vu ? cost(v, u) : 0.0, v, std::uint32_t(u)};

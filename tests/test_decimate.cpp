@@ -4,6 +4,7 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <set>
 
 using namespace topomatch;
@@ -48,4 +49,36 @@ TEST_CASE("meshes it should not touch come back unchanged") {
     const Decimation d = decimate(bad, 50);
     CHECK_FALSE(d.decimated);
     CHECK(d.mesh.vertices.size() == bad.vertices.size());
+}
+
+TEST_CASE("two balls touching at a vertex: refused, or decimated around the locked vertex") {
+    // Ball B's top vertex is ball A's bottom one: a vertex whose faces make two fans.
+    const Mesh a = makeSphere(1.0, 3), b = makeSphere(1.0, 3); // 642 vertices each
+    std::size_t top = 0, bottom = 0;
+    for (std::size_t v = 0; v < a.vertices.size(); ++v) {
+        if (a.vertices[v].z() < a.vertices[bottom].z()) bottom = v;
+        if (b.vertices[v].z() > b.vertices[top].z()) top = v;
+    }
+    Mesh m = a;
+    const Eigen::Vector3d shift = a.vertices[bottom] - b.vertices[top];
+    std::vector<int> index(b.vertices.size());
+    for (std::size_t v = 0; v < b.vertices.size(); ++v) {
+        if (v == top) {
+            index[v] = int(bottom);
+            continue;
+        }
+        index[v] = int(m.vertices.size());
+        m.vertices.push_back(b.vertices[v] + shift);
+    }
+    for (const auto& f : b.faces) m.faces.push_back({index[std::size_t(f[0])], index[std::size_t(f[1])], index[std::size_t(f[2])]});
+    REQUIRE(analyzeTopology(m).nonmanifold_vertices == 1);
+    CHECK(!decimate(m, 300).decimated);
+    const Decimation d = decimate(m, 300, true);
+    REQUIRE(d.decimated);
+    CHECK(d.mesh.vertices.size() == 300);
+    CHECK(std::find(d.original.begin(), d.original.end(), int(bottom)) != d.original.end());
+    const Topology t = analyzeTopology(d.mesh);
+    CHECK(t.nonmanifold_vertices == 1);
+    CHECK(t.nonmanifold_edges == 0);
+    CHECK(t.components == 1);
 }

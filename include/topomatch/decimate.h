@@ -7,7 +7,8 @@
 // of the surface around it. Collapses that would change the topology (the link condition),
 // turn a face by more than 60°, leave a sliver or touch a boundary vertex are refused. The
 // matcher uses it to run its distance computations at the resolution its samples need.
-// Non-manifold meshes come back unchanged.
+// Non-manifold meshes come back unchanged, unless `lockNonManifold`: then the vertices on
+// non-manifold edges and those whose faces make several fans are kept with every edge at them.
 //
 //   topomatch::Decimation d = topomatch::decimate(mesh, 10000);
 //   int c = d.representative[v];          // coarse vertex standing for input vertex v
@@ -27,6 +28,6 @@ struct Decimation {
     bool decimated = false;          ///< false: the input came back as it was
 };
 
-Decimation decimate(const Mesh& mesh, std::size_t targetVertices);
+Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonManifold = false);
 
 } // namespace topomatch
