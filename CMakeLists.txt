@@ -39,6 +39,7 @@ add_library(topomatch STATIC
   src/batch.cpp
   src/method.cpp
   src/pictures.cpp
+  src/refine.cpp
   src/select.cpp
   src/mesh.cpp
   src/transfer.cpp
@@ -69,6 +70,8 @@ add_executable(make_shapes tools/make_shapes.cpp)
 target_link_libraries(make_shapes PRIVATE topomatch)
 add_executable(render_mesh tools/render_mesh.cpp)
 target_link_libraries(render_mesh PRIVATE topomatch)
+add_executable(refine_dev tools/refine_dev.cpp)
+target_link_libraries(refine_dev PRIVATE topomatch)
 add_executable(diagnose_anchors tools/diagnose_anchors.cpp)
 target_link_libraries(diagnose_anchors PRIVATE topomatch)
 target_compile_options(diagnose_anchors PRIVATE ${TM_WARNINGS})

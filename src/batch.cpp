@@ -60,6 +60,12 @@ std::string fingerprint(const BatchPair& p, const MethodOptions& o, std::size_t 
       << " eigenpairs=" << o.match.eigenpairs << " vps=" << o.match.vertices_per_sample
       << " anchors=" << o.match.dense_anchors << " refine=" << o.dense_refinements << " source=" << fileDigest(p.source)
       << " target=" << fileDigest(p.target) << " truth=" << p.truth << " eval_vertices=" << evalVertices;
+    if (o.refine.method != RefineMethod::None) { // absent for none: records of the paper's method stay valid
+        const RefineOptions& f = o.refine;
+        s << " shells=" << f.first_shell << ":" << f.last_shell << ":" << f.shell_growth << ":" << f.iterations << ":"
+          << f.hypothesis_vertices << ":" << f.finalists << ":" << f.max_vertices << ":" << f.normal_weight << ":" << f.spectral_weight << ":"
+          << f.spectral_dimensions << ":" << f.smoothness << ":" << f.anchor_weight << ":" << int(f.seedless_starts);
+    }
     return s.str();
 }
 
@@ -77,6 +83,7 @@ Json toJson(const PairRecord& r) {
     j["samples"] = r.samples;
     j["sparse_pairs"] = r.sparse_pairs;
     j["D_iso"] = r.d_iso;
+    j["refine_start"] = r.refine_start.empty() ? Json(nullptr) : Json(r.refine_start);
     j["fields_solved"] = r.fields_solved;
     j["fields_reused"] = r.fields_reused;
     j["seconds"] = r.seconds;
@@ -107,6 +114,7 @@ PairRecord fromJson(const Json& j) {
     r.samples = j.at("samples");
     r.sparse_pairs = j.at("sparse_pairs");
     r.d_iso = j.at("D_iso");
+    if (j.contains("refine_start") && j.at("refine_start").is_string()) r.refine_start = j.at("refine_start");
     r.fields_solved = j.at("fields_solved");
     r.fields_reused = j.at("fields_reused");
     r.seconds = j.at("seconds");
@@ -167,6 +175,8 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
             rec.samples = r.surface_match.source_samples.size();
             rec.sparse_pairs = r.source_samples.size();
             rec.d_iso = r.surface_match.d_iso;
+            for (const auto& h : r.refinement.hypotheses)
+                if (r.refined && h.won) rec.refine_start = h.name;
             std::vector<std::string> comments = {"topomatch batch " + p.name + ": " + p.source + " -> " + p.target,
                                                  describeResult(r)};
             for (const std::string& line : mapMeshComments(p.source, source, p.target, target)) comments.push_back(line);
@@ -210,7 +220,8 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
 std::string summaryTsv(const BatchSummary& s) {
     std::ostringstream out;
     out << "name\tsource\ttarget\tstatus\tside\tt_source\tt_target\tgenus\tsamples\tsparse_pairs\tD_iso\t"
-           "fields_solved\tfields_reused\tresumed\tseconds\tmean_error\tmean_error_sym\tD_grd\tD_grd_normalized\n";
+           "fields_solved\tfields_reused\tresumed\tseconds\tmean_error\tmean_error_sym\tD_grd\tD_grd_normalized\t"
+           "refine_start\n";
     char buf[64];
     const auto num = [&](double x) {
         std::snprintf(buf, sizeof buf, "%.6g", x);
@@ -223,9 +234,10 @@ std::string summaryTsv(const BatchSummary& s) {
             << (r.resumed ? 1 : 0) << '\t' << num(r.seconds) << '\t';
         if (r.evaluated)
             out << num(r.mean_error) << '\t' << num(r.mean_error_sym) << '\t' << num(r.D_grd) << '\t'
-                << num(r.D_grd_normalized) << '\n';
+                << num(r.D_grd_normalized) << '\t';
         else
-            out << "-\t-\t-\t-\n";
+            out << "-\t-\t-\t-\t";
+        out << (r.refine_start.empty() ? "-" : r.refine_start) << '\n';
     }
     return out.str();
 }

@@ -1,4 +1,4 @@
-// Vertex maps as text: "# comments", then "source target" lines (design §7).
+// Vertex maps as text: "# comments", then "source target" lines (design §8).
 #include "topomatch/io.h"
 
 #include <charconv>
@@ -35,20 +35,29 @@ bool token(std::string_view line, std::size_t& pos, long& value) {
     pos = std::size_t(end - line.data());
     return true;
 }
+
+/// Calls row(line, where) for each line of `path` that is neither blank nor a `#` comment;
+/// `where` is "PATH:N: " for messages.
+template <class Row> void forEachDataLine(const std::string& path, Row&& row) {
+    std::ifstream in(path);
+    if (!in) throw InputError(path + ": cannot open");
+    std::string line;
+    std::size_t number = 0;
+    while (std::getline(in, line)) {
+        ++number;
+        const auto first = line.find_first_not_of(" \t\r");
+        if (first == std::string::npos || line[first] == '#') continue;
+        row(line, path + ":" + std::to_string(number) + ": ");
+    }
+    if (in.bad()) throw InputError(path + ": read error");
+}
 } // namespace
 
 std::vector<int> readMap(const std::string& path, std::size_t ns, std::size_t nt) {
     requireInputFile(path, "map file");
-    std::ifstream in(path);
-    if (!in) throw InputError(path + ": cannot open");
     std::vector<int> out(ns, -1);
-    std::string line;
-    std::size_t number = 0, entries = 0;
-    while (std::getline(in, line)) {
-        ++number;
-        const std::string where = path + ":" + std::to_string(number) + ": ";
-        const auto first = line.find_first_not_of(" \t\r");
-        if (first == std::string::npos || line[first] == '#') continue;
+    std::size_t entries = 0;
+    forEachDataLine(path, [&](const std::string& line, const std::string& where) {
         std::size_t pos = 0;
         long s = 0, t = 0, extra = 0;
         if (!token(line, pos, s) || !token(line, pos, t)) throw InputError(where + "expected two vertex indices");
@@ -61,9 +70,44 @@ std::vector<int> readMap(const std::string& path, std::size_t ns, std::size_t nt
         if (out[std::size_t(s)] >= 0) throw InputError(where + "source vertex " + std::to_string(s) + " listed twice");
         out[std::size_t(s)] = int(t);
         ++entries;
-    }
-    if (in.bad()) throw InputError(path + ": read error");
+    });
     if (entries == 0) throw InputError(path + ": no map entries");
+    return out;
+}
+
+std::vector<int> readVertexList(const std::string& path, std::size_t vertices) {
+    requireInputFile(path, "landmark file");
+    std::vector<int> out;
+    forEachDataLine(path, [&](const std::string& line, const std::string& where) {
+        std::size_t pos = 0;
+        long v = 0;
+        if (!token(line, pos, v) || line.find_first_not_of(" \t\r", pos) != std::string::npos)
+            throw InputError(where + "expected one vertex index");
+        if (v < 0 || std::size_t(v) >= vertices)
+            throw InputError(where + "vertex " + std::to_string(v) + " outside 0.." + std::to_string(vertices - 1) +
+                             " (the mesh has " + std::to_string(vertices) + " vertices)");
+        out.push_back(int(v));
+    });
+    return out;
+}
+
+std::vector<std::pair<int, int>> readLandmarks(const std::string& sourcePath, std::size_t sourceVertices,
+                                               const std::string& targetPath, std::size_t targetVertices,
+                                               std::size_t minimum) {
+    const std::vector<int> a = readVertexList(sourcePath, sourceVertices), b = readVertexList(targetPath, targetVertices);
+    if (a.size() != b.size())
+        throw InputError(sourcePath + ", " + targetPath + ": " + std::to_string(a.size()) + " and " +
+                         std::to_string(b.size()) + " landmarks; line k of one must match line k of the other");
+    if (a.size() < minimum)
+        throw InputError(sourcePath + ": " + std::to_string(a.size()) + " landmarks; at least " + std::to_string(minimum) +
+                         " are needed");
+    std::vector<char> seen(sourceVertices, 0);
+    std::vector<std::pair<int, int>> out;
+    for (std::size_t k = 0; k < a.size(); ++k) {
+        if (seen[std::size_t(a[k])]) throw InputError(sourcePath + ": vertex " + std::to_string(a[k]) + " listed twice");
+        seen[std::size_t(a[k])] = 1;
+        out.emplace_back(a[k], b[k]);
+    }
     return out;
 }
 

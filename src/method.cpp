@@ -371,7 +371,9 @@ std::string noLevelsAdvice(const MethodResult& r, const MethodOptions& o, Side s
 }
 } // namespace
 
-MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOptions& options, SweepCache* cache) {
+namespace {
+/// The paper's method: the seed of the refinement.
+MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptions& options, SweepCache* cache) {
     SweepCache local;
     SweepCache& store = cache ? *cache : local;
     MethodResult r;
@@ -620,6 +622,39 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
     addSeconds(r.seconds, "transfer", since(start));
     return r;
 }
+} // namespace
+
+MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOptions& options, SweepCache* cache) {
+    for (const auto& [a, b] : options.landmarks)
+        if (a < 0 || b < 0 || std::size_t(a) >= source.vertices.size() || std::size_t(b) >= target.vertices.size())
+            throw InputError("a landmark vertex is out of range");
+    MethodResult r = matchSeed(source, target, options, cache);
+    if (!r.found || options.refine.method == RefineMethod::None) return r;
+    if (options.on_stage) options.on_stage("refine");
+    std::vector<std::pair<int, int>> anchors = options.landmarks;
+    RefineOptions ro = options.refine;
+    if (anchors.empty())
+        for (std::size_t k = 0; k < r.source_samples.size(); ++k) anchors.emplace_back(r.source_samples[k], r.target_samples[k]);
+    else
+        ro.landmarks = true;
+    try {
+        r.refinement = refineMap(source, target, anchors, ro);
+    } catch (const InputError&) {
+        throw;
+    } catch (const std::exception& e) {
+        // A failed eigen-solve should not cost the user the seed's map.
+        r.warnings.push_back(std::string("the refinement failed (") + e.what() + "); the seed's map is kept");
+        return r;
+    }
+    r.refined = true;
+    r.seed_dense = std::move(r.dense);
+    r.dense = r.refinement.dense;
+    r.seed_target_samples = r.target_samples;
+    for (std::size_t k = 0; k < r.source_samples.size(); ++k)
+        r.target_samples[k] = r.dense[std::size_t(r.source_samples[k])];
+    r.seconds.emplace_back("refine", r.refinement.seconds);
+    return r;
+}
 
 std::string sparseMapPath(const std::string& mapPath) {
     const fs::path p(mapPath);
@@ -635,7 +670,14 @@ std::string describeResult(const MethodResult& r) {
     else // --side none: no level was looked at
         std::snprintf(line, sizeof line, "side none (the input meshes), %zu samples, D_iso %.6f", r.source_samples.size(),
                       r.surface_match.d_iso);
-    return line;
+    std::string text = line;
+    if (r.refined) {
+        std::string start;
+        for (const auto& h : r.refinement.hypotheses)
+            if (h.won) start = h.name;
+        text += ", refined by smooth shells from the start '" + start + "'";
+    }
+    return text;
 }
 
 void writeMethodMaps(const std::string& mapPath, const MethodResult& r, const std::vector<std::string>& comments) {

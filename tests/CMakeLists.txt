@@ -15,6 +15,7 @@ add_executable(topomatch_tests
   test_match.cpp
   test_biharmonic.cpp
   test_transfer.cpp
+  test_refine.cpp
   test_evaluate.cpp
   test_decimate.cpp
   test_select.cpp

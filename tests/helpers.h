@@ -1,16 +1,41 @@
 // Shared helpers for the tests: temporary directories and running the CLI.
 #pragma once
 
+#include "topomatch/mesh.h"
+#include "topomatch/shapes.h"
+
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 #include <sys/wait.h>
 #include <unistd.h>
 
 namespace testutil {
+
+/// Fraction of source vertices on the capsule figure's parts in [from, upTo) (FigurePart
+/// order: torso, head, legs, upper arms, forearms, …) whose image lies on the same part of
+/// the other figure (or on its mirror partner when `mirrored`). The figures of data/ face +y
+/// with their feet and nose, so a half turn, which sends the left arm to the right one, is
+/// no isometry: the map must keep left and right.
+inline double partAgreement(const topomatch::Mesh& a, const topomatch::Mesh& b, const std::vector<int>& map,
+                            bool aGlued, bool bGlued, int upTo = topomatch::LeftFoot, bool mirrored = false,
+                            int from = topomatch::Torso) {
+    using namespace topomatch;
+    const auto pa = figureCapsules(aGlued), pb = figureCapsules(bGlued);
+    std::size_t same = 0, counted = 0;
+    for (std::size_t v = 0; v < a.vertices.size(); ++v) {
+        const FigurePart s = figurePartOf(a.vertices[v], pa), t = figurePartOf(b.vertices[std::size_t(map[v])], pb);
+        if (s >= upTo || s < from) continue;
+        ++counted;
+        same += (mirrored ? mirroredPart(s) : s) == t;
+    }
+    return double(same) / double(std::max<std::size_t>(counted, 1));
+}
 
 /// A fresh directory removed at scope exit.
 struct TempDir {

@@ -21,6 +21,20 @@ TEST_CASE("the cotangent Laplacian of a unit sphere has eigenvalue 2, three time
     CHECK(lumpedMass(m).sum() == doctest::Approx(4.0 * M_PI).epsilon(0.01));
 }
 
+TEST_CASE("the unit sphere's first eigenvalues: l(l + 1) with multiplicity 2l + 1") {
+    const LaplaceEigenpairs e = laplaceEigenpairs(makeSphere(1.0, 4), 15); // l = 1, 2, 3 (the constant dropped)
+    REQUIRE(e.values.size() == 15);
+    int k = 0;
+    for (int l = 1; l <= 3; ++l)
+        for (int m = 0; m < 2 * l + 1; ++m, ++k) {
+            CAPTURE(k);
+            CHECK(e.values(k) == doctest::Approx(l * (l + 1.0)).epsilon(0.02));
+        }
+    // The mass matrix makes them M-orthonormal.
+    const Eigen::MatrixXd gram = e.vectors.transpose() * lumpedMass(makeSphere(1.0, 4)).asDiagonal() * e.vectors;
+    CHECK((gram - Eigen::MatrixXd::Identity(15, 15)).norm() < 1e-6);
+}
+
 TEST_CASE("biharmonic distances equal a dense eigen-decomposition on a small irregular mesh") {
     Mesh m = makeSphere(1.0, 1); // 42 vertices
     std::mt19937 rng(11);

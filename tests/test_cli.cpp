@@ -214,10 +214,12 @@ TEST_CASE("the whole method gives byte-identical maps, pictures and reports (tim
         for (const char* k : {"seconds", "stage_seconds", "seconds_total", "peak_memory_mib", "map", "sparse_map"})
             j.erase(k);
         for (auto& f : j["fields"]) f.erase("seconds");
+        j["refine"].erase("seconds");
         reports[t - 1] = j;
     }
     CHECK(reports[0].dump() == reports[1].dump());
     CHECK(reports[0]["side"] == "inner");
+    CHECK(reports[0]["refine"]["method"] == "shells");
     for (const char* f : {"m.txt", "m.sparse.txt", "pics/source_level.ply", "pics/target_level.ply",
                           "pics/source_colored.ply", "pics/target_colored.ply", "pics/matches.ply", "pics/matches.obj"}) {
         CAPTURE(std::string(f));

@@ -13,31 +13,17 @@
 #include <filesystem>
 
 using namespace topomatch;
+using testutil::partAgreement;
 using V = Eigen::Vector3d;
 
 namespace {
 
 const std::string kData = TOPOMATCH_DATA_DIR;
 
-/// Fraction of source vertices on the parts below `upTo` (FigurePart order: torso, head, legs,
-/// upper arms, forearms, …) whose image lies on the same part of the other figure. The figures
-/// of data/ face +y with their feet and nose, so a half turn, which sends the left arm to the
-/// right one, is no isometry: the map must keep left and right.
-double partAgreement(const Mesh& a, const Mesh& b, const std::vector<int>& map, bool aGlued, bool bGlued,
-                     int upTo = LeftFoot, bool mirrored = false, int from = Torso) {
-    const auto pa = figureCapsules(aGlued), pb = figureCapsules(bGlued);
-    std::size_t same = 0, counted = 0;
-    for (std::size_t v = 0; v < a.vertices.size(); ++v) {
-        const FigurePart s = figurePartOf(a.vertices[v], pa), t = figurePartOf(b.vertices[std::size_t(map[v])], pb);
-        if (s >= upTo || s < from) continue;
-        ++counted;
-        same += (mirrored ? mirroredPart(s) : s) == t;
-    }
-    return double(same) / double(std::max<std::size_t>(counted, 1));
-}
-
+/// The paper's method (no refinement: test_refine.cpp has it) at a small size.
 MethodOptions small() {
     MethodOptions o;
+    o.refine.method = RefineMethod::None;
     o.voxels = 40000;
     o.outer_voxels = 80000;
     o.match.samples = 60;
@@ -93,9 +79,12 @@ TEST_CASE("glued hands: deflation frees the arms, and the map keeps every part o
     CHECK(swapped < 0.05);
 }
 
-TEST_CASE("the demo pair at the defaults: arms map to the arms of the same side") {
+TEST_CASE("the demo pair at the paper's defaults: arms map to the arms of the same side") {
     const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
-    const MethodResult r = matchShapes(glued, free, MethodOptions{});
+    MethodOptions paper;
+    paper.refine.method = RefineMethod::None;
+    const MethodResult r = matchShapes(glued, free, paper);
+    CHECK(!r.refined);
     REQUIRE(r.found);
     CHECK(r.side == "inner");
     checkMap(r, glued, free);

@@ -33,8 +33,13 @@ cp "$data/torus.off" in/ring.sparse.off
 cp "$data/sphere.off" in/ball.off
 # The ring again, twice as large: the same vertex count, so a swapped map's indices fit.
 awk 'NR == 2 { n = $1 } NR > 2 && NR <= n + 2 { $1 *= 2; $2 *= 2; $3 *= 2 } { print }' in/ring.off > in/ring2.off
-"$bin" match in/ball.off in/ring.off -o in/map.txt --side none --samples 20 -q
-"$bin" match in/ring.off in/ring2.off -o in/rings.txt --side none --samples 20 -q
+"$bin" match in/ball.off in/ring.off -o in/map.txt --side none --samples 20 --refine none -q
+"$bin" match in/ring.off in/ring2.off -o in/rings.txt --side none --samples 20 --refine none -q
+printf '0\n5\n9\n' > in/l3.txt
+printf '# four landmarks\n0\n5\n9\n12\n' > in/l4.txt
+printf '0\n5\n' > in/l2.txt
+printf '0\n5\n99999\n' > in/lbig.txt
+printf '0\nfive\n9\n' > in/lword.txt
 
 failed=0
 # row EXPECTED_EXIT EXPECTED_FILES_LEFT DESCRIPTION ARGS...: out/ is emptied first; the inputs in
@@ -102,6 +107,14 @@ row 1 1 "match: no comparable levels (the report is written)" match in/ball.off 
   --voxels 20000 --outer-voxels 40000 --json out/report.json
 row 1 0 "match: no comparable levels, --side inner" match in/ball.off in/ring.off -o out/m.txt --side inner --voxels 20000
 row 2 0 "match: bad source" match in/nan.off "$data/torus.off" -o out/m.txt
+row 2 0 "match: --landmarks, a missing file" match in/ring.off in/ring2.off -o out/m.txt --landmarks in/nosuch.txt,in/l3.txt
+row 2 0 "match: --landmarks, one file" match in/ring.off in/ring2.off -o out/m.txt --landmarks in/l3.txt
+row 2 0 "match: --landmarks, a vertex out of range" match in/ring.off in/ring2.off -o out/m.txt --landmarks in/l3.txt,in/lbig.txt
+row 2 0 "match: --landmarks, not a number" match in/ring.off in/ring2.off -o out/m.txt --landmarks in/lword.txt,in/l3.txt
+row 2 0 "match: --landmarks, unequal counts" match in/ring.off in/ring2.off -o out/m.txt --landmarks in/l3.txt,in/l4.txt
+row 2 0 "match: --landmarks, fewer than 3" match in/ring.off in/ring2.off -o out/m.txt --landmarks in/l2.txt,in/l2.txt
+row 2 0 "match: --landmarks with --refine none" match in/ring.off in/ring2.off -o out/m.txt --landmarks in/l3.txt,in/l3.txt --refine none
+row 2 0 "match: -o onto a landmark file" match in/ring.off in/ring2.off -o in/l3.txt --landmarks in/l3.txt,in/l4.txt
 row 2 0 "match: a sheet as target" match in/ring.off in/flat.off -o out/m.txt
 row 2 0 "batch: bad pairs file" batch in/t.xyz --out-dir out
 row 2 0 "batch: --out-dir is a file" batch in/t.xyz --out-dir in/ball.off

@@ -9,7 +9,7 @@
 // runBatch() matches the pairs with matchShapes() (method.h), `jobs` of them at once in one
 // TBB arena, all sharing one SweepCache so that each shape's fields are solved once (and kept
 // in `cache_dir` for later runs). For each pair it writes, into `out_dir`,
-//     NAME.txt, NAME.sparse.txt   the dense and sparse maps (design §7),
+//     NAME.txt, NAME.sparse.txt   the dense and sparse maps (design §8),
 //     NAME.json                   the pair's record, written last: the pair is done,
 // and, with `pictures`, NAME/ with the files of pictures.h. A pair whose record exists with
 // the same inputs (file digests) and options is not run again but read back (resumed): an
@@ -49,6 +49,7 @@ struct PairRecord {
     int genus = -1;
     std::size_t samples = 0, sparse_pairs = 0;
     double d_iso = 0;
+    std::string refine_start;  ///< the refinement's winning start; empty: not refined
     std::size_t fields_solved = 0, fields_reused = 0; ///< this pair's fields: solved, or from the cache
     double seconds = 0;
     bool evaluated = false;   ///< truth given and scored

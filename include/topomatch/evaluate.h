@@ -1,4 +1,4 @@
-// topomatch/evaluate.h — scoring a map against ground truth (design §6).
+// topomatch/evaluate.h — scoring a map against ground truth (design §7).
 //
 // A GroundTruth lists, for each source vertex it knows, the target vertices that are correct
 // (several where the data maps many to one) and, where the data has one, the symmetric

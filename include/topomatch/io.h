@@ -95,7 +95,7 @@ std::string meshDigest(const Mesh& mesh);
 /// Writes text atomically.
 void writeTextFile(const std::string& path, const std::string& text);
 
-/// Writes a vertex map (design §7): `#` lines from `comments` (one per line, '#' added),
+/// Writes a vertex map (design §8): `#` lines from `comments` (one per line, '#' added),
 /// then "source target" per entry, 0-based; entries with target −1 are left out.
 void writeMap(const std::string& path, const std::vector<int>& targetOf, const std::vector<std::string>& comments = {});
 /// The same for explicit pairs (the sparse sample map).
@@ -105,6 +105,17 @@ void writeMapPairs(const std::string& path, const std::vector<std::pair<int, int
 /// Reads a map: targetOf[v] for v < sourceVertices (−1 where the file lists none). Throws
 /// InputError for malformed lines, indices out of range, or a vertex listed twice.
 std::vector<int> readMap(const std::string& path, std::size_t sourceVertices, std::size_t targetVertices);
+
+/// Reads landmarks: one vertex index per line (`#` comments and blank lines skipped). Throws
+/// InputError naming the file and line for malformed lines and indices outside the mesh's
+/// `vertices`.
+std::vector<int> readVertexList(const std::string& path, std::size_t vertices);
+
+/// Two landmark files as pairs (line k of each): InputError unless they list as many vertices,
+/// at least `minimum` of them, and no source vertex twice.
+std::vector<std::pair<int, int>> readLandmarks(const std::string& sourcePath, std::size_t sourceVertices,
+                                               const std::string& targetPath, std::size_t targetVertices,
+                                               std::size_t minimum = 3);
 
 /// The comment lines that tie a map to its meshes, for its header: "source: PATH (N vertices,
 /// mesh digest D)" and "target: …" (meshDigest()).

@@ -4,7 +4,10 @@
 // field of each, sweeps their level surfaces, selects the comparable pair of levels
 // (select.h), matches the two selected level surfaces with the EM matcher (match.h), carries
 // the matched samples to the input meshes by closest vertices (the paper's sparse map) and
-// makes the map dense on the input meshes from those anchors (transfer.h).
+// makes the map dense on the input meshes from those anchors (transfer.h): the seed. Then, by
+// default, refine.h's smooth-shell refinement re-estimates every vertex on the input meshes
+// from the seed's anchors (RefineMethod::None keeps the seed: the paper as published).
+// User landmarks, when given, seed the refinement in place of the method's anchors.
 //
 // Side: SideMode::Auto applies select.h's chooseSide() rule (inner sweeps first; the outer
 // ones only when the genera at t = 0 differ); Inner/Outer force a side; None matches the
@@ -26,6 +29,7 @@
 #include "topomatch/io.h"
 #include "topomatch/levels.h"
 #include "topomatch/match.h"
+#include "topomatch/refine.h"
 #include "topomatch/select.h"
 
 #include <functional>
@@ -76,6 +80,9 @@ struct MethodOptions {
     std::size_t max_memory = 0;         ///< refuse larger fields (InputError); 0: no limit
     MatchOptions match;                 ///< samples 0: the paper's count for the larger input mesh
     int dense_refinements = 1;          ///< moved-anchor refits of the dense map on the inputs
+    RefineOptions refine;               ///< the refinement after the seed (method None: off)
+    /// User landmarks (source vertex, target vertex): the refinement's only start and anchors.
+    std::vector<std::pair<int, int>> landmarks;
     std::function<void(const std::string&)> on_stage; ///< stage names as they begin
 };
 
@@ -149,6 +156,11 @@ struct MethodResult {
     Match surface_match;              ///< the EM match on those surfaces
     std::vector<int> source_samples, target_samples; ///< the sparse map on the input meshes
     std::vector<int> dense;           ///< dense[v]: target vertex of input source vertex v
+    /// The refinement (refined = false: none ran, dense is the seed). When it ran, dense and
+    /// the sparse map's target_samples are the refined map's, and the seed's are kept here.
+    bool refined = false;
+    Refinement refinement;
+    std::vector<int> seed_dense, seed_target_samples;
     std::vector<std::pair<std::string, double>> seconds; ///< per stage, in order
 };
 
@@ -161,7 +173,7 @@ std::string sparseMapPath(const std::string& mapPath);
 /// One line describing the result (side, levels, genus, samples, D_iso), for map headers.
 std::string describeResult(const MethodResult& r);
 
-/// Writes the dense map to `mapPath` and the sparse one to sparseMapPath(mapPath) (design §7),
+/// Writes the dense map to `mapPath` and the sparse one to sparseMapPath(mapPath) (design §8),
 /// each atomically, under the given `#` comment lines.
 void writeMethodMaps(const std::string& mapPath, const MethodResult& r, const std::vector<std::string>& comments);
 

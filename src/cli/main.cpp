@@ -1,4 +1,4 @@
-// topomatch command line: a thin layer over the library (design §8).
+// topomatch command line: a thin layer over the library (design §9).
 #include "report.h"
 
 #include "topomatch/batch.h"
@@ -58,6 +58,7 @@ struct LevelsArgs {
 
 struct MatchArgs {
     std::string source, target, output, side = "auto", distance = "geodesic", cache, levelPolicy = "same", levelChoice = "first", outDir;
+    std::string refine = "shells", landmarks;
     int samples = 0, eigenpairs = 100, verticesPerSample = 40, consensusLevels = 8;
     long long voxels = 500000, outerVoxels = 1000000;
     double padding = 0.1, maxMemoryGB = 0.0;
@@ -91,6 +92,7 @@ MethodOptions methodOptions(const MatchArgs& a) {
     o.match.distance = a.distance == "biharmonic" ? DistanceKind::Biharmonic : DistanceKind::Geodesic;
     o.match.eigenpairs = a.eigenpairs;
     o.match.vertices_per_sample = a.verticesPerSample;
+    o.refine.method = parseRefineMethod(a.refine);
     return o;
 }
 
@@ -153,16 +155,36 @@ void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
     cmd->add_option("--samples", m.samples, "samples per surface (default: 80 up to 12.5K vertices, 280 from 20K)")
         ->check(CLI::Range(3, 5000));
     cmd->add_option("--eigenpairs", m.eigenpairs, "biharmonic: eigenpairs used (default 100)")->check(CLI::Range(1, 1000));
+    cmd->add_option("--refine", m.refine,
+                    "shells (default): refine the method's map on the input meshes by smooth shells; none: the "
+                    "paper's map as published")
+        ->check(CLI::IsMember({"shells", "none"}));
     cmd->add_option("--vertices-per-sample", m.verticesPerSample,
                       "meshes over 2.5x this many vertices per sample are matched decimated to it (default 40; 0: never)")
         ->check(CLI::Range(0, 100000));
 }
 
 int runMatch(const MatchArgs& a, const Common& c) {
+    // --landmarks A,B: two files of vertex indices, line k of each a pair.
+    std::string landmarksA, landmarksB;
+    if (!a.landmarks.empty()) {
+        const auto comma = a.landmarks.find(',');
+        if (comma == std::string::npos || comma == 0 || comma + 1 == a.landmarks.size() ||
+            a.landmarks.find(',', comma + 1) != std::string::npos)
+            throw InputError("--landmarks " + a.landmarks + ": expected two files, SOURCE.txt,TARGET.txt");
+        landmarksA = a.landmarks.substr(0, comma);
+        landmarksB = a.landmarks.substr(comma + 1);
+        if (a.refine == "none")
+            throw InputError("--landmarks: landmarks seed the refinement, which --refine none turns off");
+        requireInputFile(landmarksA, "landmark file");
+        requireInputFile(landmarksB, "landmark file");
+    }
     // Every output, checked before any work: none may replace an input or another output.
     std::vector<std::string> outputs = {a.output, sparseMapPath(a.output), c.json};
     addPictureFiles(outputs, a.outDir);
-    checkOutputs(outputs, {a.source, a.target});
+    std::vector<std::string> inputs = {a.source, a.target};
+    if (!landmarksA.empty()) inputs.insert(inputs.end(), {landmarksA, landmarksB});
+    checkOutputs(outputs, inputs);
     for (const std::string& dir : {a.outDir, a.cache})
         if (!dir.empty() && fs::exists(dir) && !fs::is_directory(dir)) throw InputError(dir + ": is a file, not a folder");
     Progress p(c.quiet);
@@ -182,6 +204,8 @@ int runMatch(const MatchArgs& a, const Common& c) {
     makeOutputDirectory(a.cache);
 
     MethodOptions o = methodOptions(a);
+    if (!landmarksA.empty())
+        o.landmarks = readLandmarks(landmarksA, source.vertices.size(), landmarksB, target.vertices.size());
     bool first = true;
     o.on_stage = [&](const std::string& stage) {
         if (!first) p.end();
@@ -242,9 +266,12 @@ int runMatch(const MatchArgs& a, const Common& c) {
         if (r.levels.genus >= 0) // --side none looks at no level
             std::snprintf(levels, sizeof levels, ", levels t = %.2f / %.2f, genus %d", r.levels.source_t,
                           r.levels.target_t, r.levels.genus);
-        std::printf("%s: side %s (%s)%s; %zu vertices mapped, %zu samples, D_iso %.4f\n", a.output.c_str(),
+        std::string refined;
+        for (const auto& h : r.refinement.hypotheses)
+            if (r.refined && h.won) refined = "; refined by smooth shells from the start '" + h.name + "'";
+        std::printf("%s: side %s (%s)%s; %zu vertices mapped, %zu samples, D_iso %.4f%s\n", a.output.c_str(),
                     r.side.c_str(), r.side_reason.c_str(), levels, r.dense.size(), r.source_samples.size(),
-                    r.surface_match.d_iso);
+                    r.surface_match.d_iso, refined.c_str());
     }
     return 0;
 }
@@ -523,6 +550,9 @@ int main(int argc, char** argv) {
     match->add_option("TARGET", ma.target, "target mesh")->required();
     match->add_option("-o,--output", ma.output, "dense map MAP.txt (the sample map goes to MAP.sparse.txt)")->required();
     addMethodOptions(match, ma);
+    match->add_option("--landmarks", ma.landmarks,
+                      "A.txt,B.txt: vertex indices of the source and the target, one a line, line k of each a pair; "
+                      "they seed the refinement in place of the method's anchors (also with --side none)");
     match->add_option("--out-dir", ma.outDir,
                       "write the level surfaces, both meshes coloured by the map and the sample matches (PLY/OBJ)");
     match->add_option("--cache", ma.cache, "reuse fields stored in this directory (by mesh content), and store new ones");

@@ -102,6 +102,27 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
                           {"seconds", s.seconds}});
     }
     j["fields"] = fields;
+    if (r.refined) {
+        const Refinement& f = r.refinement;
+        Json hypotheses = Json::array();
+        std::string start;
+        for (const auto& h : f.hypotheses) {
+            hypotheses.push_back({{"start", h.name},
+                                  {"energy", h.energy},
+                                  {"fine_energy", h.fine_energy < 0 ? Json(nullptr) : Json(h.fine_energy)},
+                                  {"won", h.won}});
+            if (h.won) start = h.name;
+        }
+        j["refine"] = {{"method", "shells"},
+                       {"start", start},
+                       {"hypotheses", hypotheses},
+                       {"shells", f.shells},
+                       {"energy", f.energy},
+                       {"aligned_vertices", {{"source", f.source_vertices}, {"target", f.target_vertices}}},
+                       {"seconds", f.seconds}};
+    } else {
+        j["refine"] = {{"method", "none"}};
+    }
     j["sparse_pairs"] = r.source_samples.size();
     append(j, matchReport(r.surface_match));
     Json stages = Json::object();

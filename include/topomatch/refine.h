@@ -1,0 +1,99 @@
+// topomatch/refine.h — a dense refinement of a map on the input meshes, after Smooth Shells
+// (Eisenberger, Lähner & Cremers, CVPR 2020; design §6).
+//
+// refineMap() aligns the source mesh to the target coarse to fine and reads the map off the
+// alignment. Both meshes are scaled to unit area about their centroids (a mesh finer than
+// `max_vertices` is decimated first) and described by their Laplace–Beltrami eigenpairs
+// (cotangent Laplacian, lumped mass). For a growing number k of eigenfunctions each mesh is
+// replaced by its smooth shell X_k = Φ_k Φ_kᵀ M X (its coordinates projected on the first k
+// eigenfunctions), and the source shell is deformed by a displacement Φ_k τ (τ: k×3,
+// regularised by its Dirichlet energy τᵀ Λ τ). At each k, correspondences are the nearest
+// neighbours in both directions in a product space of position, normal and spectral
+// coordinates (the source's mapped to the target's basis by an orthogonal functional map C);
+// C is then refit by orthogonal Procrustes and τ by least squares, both with robust weights,
+// so that parts glued in one shape and free in the other (topological noise) do not drag the
+// rest. Normals come from the faces, so a mirror image of the target never fits.
+//
+// Seed and starts: the seed's matched anchors give a robust rigid pose (least median of
+// squares over local anchor sets, then reweighted Procrustes) and act as soft constraints
+// with robust weights that fade out as k grows. A globally wrong seed cannot be refined into
+// a right map, so several starts are aligned through every shell on small copies of the
+// meshes — the seed's pose and the four proper rotations that align the principal axes (a
+// start that needs no seed) — and the `finalists` of least final product-space energy are
+// aligned again on the finer copies, where the lowest energy wins. No ground truth is used.
+// A user's landmarks (RefineOptions::landmarks) are trusted instead: their pose is the only
+// start, and they constrain every shell.
+// The result is carried to every input vertex (each decimated-away vertex moves with the
+// coarse vertex it was merged into and takes the nearest target vertex near that vertex's
+// image). Deterministic for any thread count.
+//
+//   topomatch::RefineOptions o;                       // o.method = RefineMethod::None: off
+//   topomatch::Refinement r = topomatch::refineMap(source, target, anchors, o);
+//   r.dense[v];                                        // target vertex of source vertex v
+#pragma once
+
+#include "topomatch/mesh.h"
+
+#include <cstddef>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace topomatch {
+
+enum class RefineMethod { None, Shells };
+
+/// "shells"/"none" → RefineMethod; throws InputError otherwise.
+RefineMethod parseRefineMethod(const std::string& name);
+const char* refineMethodName(RefineMethod method);
+
+struct RefineOptions {
+    RefineMethod method = RefineMethod::Shells;
+    int first_shell = 6;            ///< eigenfunctions of the coarsest shell
+    int last_shell = 200;           ///< and of the finest (fewer on small meshes)
+    double shell_growth = 1.25;     ///< k grows by this factor from shell to shell
+    int iterations = 2;             ///< correspondence/fit rounds per shell
+    std::size_t max_vertices = 4000; ///< finer meshes are aligned decimated to this
+    std::size_t hypothesis_vertices = 1000; ///< the starts compete on copies decimated to this
+    int finalists = 2;              ///< starts of least coarse energy aligned on the finer copies
+    double normal_weight = 0.1;     ///< of the unit normals against positions (unit area)
+    double spectral_weight = 0.03;  ///< of the spectral coordinates (M-orthonormal on unit area)
+    int spectral_dimensions = 10;   ///< non-constant eigenfunctions in the product space
+    /// Weight of the displacement's Dirichlet energy against the data (both unit area): its
+    /// square root, 0.03, is the length below which the displacement hardly bends.
+    double smoothness = 1e-3;
+    double anchor_weight = 1.0;     ///< of the seed's anchors against the data at the first shell
+    double anchor_fade = 1.0;       ///< their weight falls as (first_shell / k)^anchor_fade
+    bool seedless_starts = true;    ///< also try the principal-axis starts
+    /// The anchors are a user's landmarks: trusted, so they are the only start and their
+    /// weight does not fade with k.
+    bool landmarks = false;
+    std::vector<std::string> only_starts; ///< try only the starts of these names (experiments); empty: all
+};
+
+/// One start of the alignment, its energy at the hypothesis shell, and whether it went on.
+struct RefineHypothesis {
+    std::string name;      ///< "seed", "axes +x+y+z", …
+    double energy = 0.0;   ///< mean product-space distance, both directions, after the last round
+    double fine_energy = -1.0; ///< the same on the finer copies, for the finalists (−1: not one)
+    bool won = false;
+    double bending = 0.0, fine_bending = 0.0;
+};
+
+struct Refinement {
+    std::vector<int> dense;                  ///< dense[v]: target vertex of source vertex v
+    std::vector<RefineHypothesis> hypotheses; ///< in the order tried
+    std::vector<int> shells;                 ///< the k of each shell, in order
+    double energy = 0.0;                     ///< of the winner at the finest shell
+    std::size_t source_vertices = 0, target_vertices = 0; ///< of the meshes aligned (decimated)
+    double seconds = 0.0;
+};
+
+/// Refines a map from matched anchor vertices (pairs source vertex, target vertex; may be
+/// empty when options.seedless_starts is set). Meshes may be open, have several components
+/// and differ in vertex count. Throws InputError for meshes with fewer than 4 vertices or
+/// anchors out of range.
+Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<std::pair<int, int>>& anchors,
+                     const RefineOptions& options = {});
+
+} // namespace topomatch

@@ -1,0 +1,474 @@
+// Smooth-shell refinement of a dense map on the input meshes (see refine.h).
+#include "topomatch/refine.h"
+
+#include "topomatch/biharmonic.h"
+#include "topomatch/decimate.h"
+#include "topomatch/io.h"
+
+#include <Eigen/Dense>
+#include <nanoflann.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+namespace topomatch {
+
+RefineMethod parseRefineMethod(const std::string& name) {
+    if (name == "shells") return RefineMethod::Shells;
+    if (name == "none") return RefineMethod::None;
+    throw InputError("--refine " + name + ": expected shells or none");
+}
+
+const char* refineMethodName(RefineMethod method) { return method == RefineMethod::Shells ? "shells" : "none"; }
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+/// A mesh as the alignment sees it: scaled to unit area about its centroid, decimated when
+/// fine, with an M-orthonormal eigenbasis of the decimated copy (column 0 constant).
+struct Shape {
+    Mesh full;              ///< the input, normalised (vertex order kept)
+    Decimation dec;         ///< dec.mesh: the mesh aligned
+    Eigen::MatrixXd X;      ///< its positions, n×3
+    Eigen::VectorXd mass;   ///< lumped, summing to 1
+    Eigen::MatrixXd phi;    ///< n×K
+    Eigen::VectorXd lambda; ///< K, ascending (0 for the constants)
+};
+
+Shape prepareShape(const Mesh& mesh, std::size_t maxVertices, int eigenpairs, const char* which) {
+    if (mesh.vertices.size() < 4 || mesh.faces.empty())
+        throw InputError(std::string("refine: the ") + which + " mesh has fewer than 4 vertices or no faces");
+    Shape s;
+    s.full = mesh;
+    const Eigen::VectorXd m = lumpedMass(mesh);
+    const double area = m.sum();
+    if (!(area > 0.0) || !std::isfinite(area)) throw InputError(std::string("refine: the ") + which + " mesh has no area");
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (std::size_t v = 0; v < mesh.vertices.size(); ++v) centre += m(Eigen::Index(v)) * mesh.vertices[v];
+    centre /= area;
+    const double scale = 1.0 / std::sqrt(area);
+    for (auto& p : s.full.vertices) p = (p - centre) * scale;
+    s.dec = decimate(s.full, maxVertices, true);
+    const Mesh& w = s.dec.mesh;
+    const Eigen::Index n = Eigen::Index(w.vertices.size());
+    s.X.resize(n, 3);
+    for (Eigen::Index v = 0; v < n; ++v) s.X.row(v) = w.vertices[std::size_t(v)].transpose();
+    s.mass = lumpedMass(w);
+    s.mass = s.mass.cwiseMax(1e-12 * s.mass.maxCoeff());
+    s.mass /= s.mass.sum();
+
+    const int K = std::max(1, std::min<int>(eigenpairs, int(n) - 3));
+    const LaplaceEigenpairs e = laplaceEigenpairs(w, K);
+    // The constant, then the eigenvectors, made M-orthonormal (several components make the
+    // dropped constant one of several null vectors; Gram–Schmidt keeps the span clean).
+    Eigen::MatrixXd basis(n, e.vectors.cols() + 1);
+    basis.col(0).setOnes();
+    basis.rightCols(e.vectors.cols()) = e.vectors;
+    Eigen::VectorXd values(basis.cols());
+    values(0) = 0.0;
+    values.tail(e.values.size()) = e.values; // the mesh has unit area: values for unit area
+    Eigen::Index kept = 0;
+    for (Eigen::Index c = 0; c < basis.cols(); ++c) {
+        Eigen::VectorXd v = basis.col(c);
+        for (int pass = 0; pass < 2 && kept > 0; ++pass)
+            v -= basis.leftCols(kept) * (basis.leftCols(kept).transpose() * s.mass.cwiseProduct(v));
+        const double norm = std::sqrt(v.dot(s.mass.cwiseProduct(v)));
+        if (!(norm > 1e-6)) continue; // a null vector already spanned (several components)
+        basis.col(kept) = v / norm;
+        values(kept) = values(c);
+        ++kept;
+    }
+    s.phi = basis.leftCols(kept);
+    s.lambda = values.head(kept);
+    return s;
+}
+
+/// Area-weighted vertex normals of `faces` at positions P (zero for vertices in no face).
+RowMatrix vertexNormals(const Mesh& mesh, const Eigen::MatrixXd& P) {
+    RowMatrix N = RowMatrix::Zero(P.rows(), 3);
+    for (const auto& f : mesh.faces) {
+        const Eigen::Vector3d a = P.row(f[0]), b = P.row(f[1]), c = P.row(f[2]);
+        const Eigen::Vector3d n = (b - a).cross(c - a);
+        for (int v : f) N.row(v) += n.transpose();
+    }
+    for (Eigen::Index v = 0; v < N.rows(); ++v) {
+        const double len = N.row(v).norm();
+        if (len > 0.0) N.row(v) /= len;
+    }
+    return N;
+}
+
+/// Rows of a row-major matrix as nanoflann points.
+struct Points {
+    const RowMatrix* m = nullptr;
+    std::size_t kdtree_get_point_count() const { return std::size_t(m->rows()); }
+    double kdtree_get_pt(std::size_t i, std::size_t d) const { return (*m)(Eigen::Index(i), Eigen::Index(d)); }
+    template <class B> bool kdtree_get_bbox(B&) const { return false; }
+};
+using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Points>, Points, -1, std::size_t>;
+
+/// For each row of `queries`, the nearest row of `points` and the distance to it.
+void nearest(const RowMatrix& points, const RowMatrix& queries, std::vector<int>& index, std::vector<double>& distance) {
+    Points adaptor{&points};
+    Tree tree(int(points.cols()), adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(12));
+    tree.buildIndex();
+    index.assign(std::size_t(queries.rows()), 0);
+    distance.assign(std::size_t(queries.rows()), 0.0);
+    tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, queries.rows(), 64), [&](const auto& r) {
+        for (Eigen::Index q = r.begin(); q < r.end(); ++q) {
+            std::size_t at = 0;
+            double d2 = 0.0;
+            tree.knnSearch(queries.row(q).data(), 1, &at, &d2);
+            index[std::size_t(q)] = int(at);
+            distance[std::size_t(q)] = std::sqrt(std::max(d2, 0.0));
+        }
+    });
+}
+
+/// The rotation R (det +1) and translation t minimising Σ w |R p + t − q|².
+void weightedKabsch(const std::vector<Eigen::Vector3d>& p, const std::vector<Eigen::Vector3d>& q,
+                    const std::vector<double>& w, Eigen::Matrix3d& R, Eigen::Vector3d& t) {
+    double total = 0.0;
+    Eigen::Vector3d cp = Eigen::Vector3d::Zero(), cq = Eigen::Vector3d::Zero();
+    for (std::size_t k = 0; k < p.size(); ++k) total += w[k], cp += w[k] * p[k], cq += w[k] * q[k];
+    if (!(total > 0.0)) {
+        R.setIdentity();
+        t.setZero();
+        return;
+    }
+    cp /= total;
+    cq /= total;
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+    for (std::size_t k = 0; k < p.size(); ++k) H += w[k] * (q[k] - cq) * (p[k] - cp).transpose();
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+    D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+    R = svd.matrixU() * D * svd.matrixV().transpose();
+    t = cq - R * cp;
+}
+
+double median(std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    const auto mid = v.begin() + std::ptrdiff_t(v.size() / 2);
+    std::nth_element(v.begin(), mid, v.end());
+    return *mid;
+}
+
+/// Geman–McClure weight of a residual at scale σ.
+double robustWeight(double r, double sigma) {
+    if (!(sigma > 0.0)) return 1.0;
+    const double s2 = sigma * sigma;
+    return s2 / (s2 + r * r);
+}
+
+/// The rigid pose that the anchors agree on: least median of squared residuals over the
+/// Procrustes fits of local anchor sets (each anchor with its nearest quarter), then
+/// reweighted Procrustes from the best.
+void anchorPose(const std::vector<Eigen::Vector3d>& p, const std::vector<Eigen::Vector3d>& q, Eigen::Matrix3d& R,
+                Eigen::Vector3d& t) {
+    const std::size_t n = p.size();
+    const std::size_t local = std::max<std::size_t>(3, n / 4);
+    double best = std::numeric_limits<double>::infinity();
+    R.setIdentity();
+    t.setZero();
+    std::vector<double> r2(n);
+    const auto residuals = [&](const Eigen::Matrix3d& Rc, const Eigen::Vector3d& tc) {
+        for (std::size_t k = 0; k < n; ++k) r2[k] = (Rc * p[k] + tc - q[k]).squaredNorm();
+    };
+    for (std::size_t a = 0; a < n; ++a) {
+        std::vector<std::pair<double, std::size_t>> byDistance;
+        for (std::size_t k = 0; k < n; ++k) byDistance.emplace_back((p[k] - p[a]).squaredNorm(), k);
+        std::partial_sort(byDistance.begin(), byDistance.begin() + std::ptrdiff_t(std::min(local, n)), byDistance.end());
+        std::vector<Eigen::Vector3d> ps, qs;
+        for (std::size_t k = 0; k < std::min(local, n); ++k) ps.push_back(p[byDistance[k].second]), qs.push_back(q[byDistance[k].second]);
+        Eigen::Matrix3d Rc;
+        Eigen::Vector3d tc;
+        weightedKabsch(ps, qs, std::vector<double>(ps.size(), 1.0), Rc, tc);
+        residuals(Rc, tc);
+        const double m = median(r2);
+        if (m < best) best = m, R = Rc, t = tc;
+    }
+    for (int round = 0; round < 10; ++round) {
+        residuals(R, t);
+        const double sigma = std::sqrt(median(r2));
+        std::vector<double> w(n);
+        for (std::size_t k = 0; k < n; ++k) w[k] = robustWeight(std::sqrt(r2[k]), sigma);
+        weightedKabsch(p, q, w, R, t);
+    }
+}
+
+/// One start of the alignment and its state.
+struct Alignment {
+    std::string name;
+    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();
+    bool anchored = false;     ///< the seed's anchors constrain it
+    Eigen::MatrixXd coef;      ///< Φᵀ M (posed source positions), K×3
+    Eigen::MatrixXd posed;     ///< posed source positions, n×3
+    Eigen::MatrixXd tau;       ///< displacement coefficients, K×3
+    Eigen::MatrixXd C;         ///< functional map, K×K (source coefficients → target's)
+    bool hasC = false;
+    double energy = 0.0;
+    double bending = 0.0;      ///< √(μ τᵀΛτ): the displacement's Dirichlet energy as a length
+    std::vector<int> forward;  ///< last source → target correspondences
+};
+
+class Aligner {
+public:
+    Aligner(const Shape& s, const Shape& t, const std::vector<std::pair<int, int>>& anchors, const RefineOptions& o)
+        : S_(s), T_(t), anchors_(anchors), o_(o) {
+        K_ = int(std::min(S_.phi.cols(), T_.phi.cols()));
+    }
+
+    int maxShell() const { return K_; }
+
+    void start(Alignment& a) const {
+        a.posed = (S_.X * a.R.transpose()).rowwise() + a.t.transpose();
+        a.coef = S_.phi.transpose() * (S_.mass.asDiagonal() * a.posed);
+        a.tau = Eigen::MatrixXd::Zero(K_, 3);
+        a.C = Eigen::MatrixXd::Zero(K_, K_);
+        a.hasC = false;
+    }
+
+    /// One correspondence/fit round at shell k (detail: the meshes themselves, not shells).
+    void round(Alignment& a, int k, bool detail) const {
+        const Eigen::Index n = S_.X.rows(), m = T_.X.rows();
+        const auto Pk = S_.phi.leftCols(k);
+        const auto Qk = T_.phi.leftCols(k);
+        const Eigen::MatrixXd base = detail ? a.posed : Eigen::MatrixXd(Pk * a.coef.topRows(k));
+        const Eigen::MatrixXd target = detail ? T_.X : Eigen::MatrixXd(Qk * (T_.phi.leftCols(k).transpose() * (T_.mass.asDiagonal() * T_.X)));
+        const Eigen::MatrixXd P = base + Pk * a.tau.topRows(k);
+        const RowMatrix Ns = vertexNormals(S_.dec.mesh, P), Nt = vertexNormals(T_.dec.mesh, target);
+        const int s = a.hasC ? std::min<int>(o_.spectral_dimensions, k - 1) : 0;
+        RowMatrix fs(n, 6 + s), ft(m, 6 + s);
+        fs.leftCols(3) = P;
+        fs.middleCols(3, 3) = o_.normal_weight * Ns;
+        ft.leftCols(3) = target;
+        ft.middleCols(3, 3) = o_.normal_weight * Nt;
+        if (s > 0) {
+            fs.rightCols(s) = o_.spectral_weight * (Pk * a.C.block(1, 0, s, k).transpose());
+            ft.rightCols(s) = o_.spectral_weight * T_.phi.middleCols(1, s);
+        }
+        std::vector<int> fwd, bwd;
+        std::vector<double> df, db;
+        tbb::parallel_invoke([&] { nearest(ft, fs, fwd, df); }, [&] { nearest(fs, ft, bwd, db); });
+        double energy = 0.0;
+        for (Eigen::Index i = 0; i < n; ++i) energy += 0.5 * S_.mass(i) * df[std::size_t(i)];
+        for (Eigen::Index j = 0; j < m; ++j) energy += 0.5 * T_.mass(j) * db[std::size_t(j)];
+        a.energy = energy;
+        a.forward = fwd;
+
+        std::vector<double> all(df);
+        all.insert(all.end(), db.begin(), db.end());
+        const double sigma = median(all);
+        // Accumulated per source vertex: total weight ω_i, weighted target points and the
+        // weighted target spectral rows, so that the fits are products with Φ.
+        Eigen::VectorXd omega = Eigen::VectorXd::Zero(n);
+        Eigen::MatrixXd goal = Eigen::MatrixXd::Zero(n, 3), spectral = Eigen::MatrixXd::Zero(n, k);
+        const auto add = [&](Eigen::Index i, Eigen::Index j, double w) {
+            omega(i) += w;
+            goal.row(i) += w * target.row(j);
+            spectral.row(i) += w * Qk.row(j);
+        };
+        for (Eigen::Index i = 0; i < n; ++i) add(i, fwd[std::size_t(i)], S_.mass(i) * robustWeight(df[std::size_t(i)], sigma));
+        for (Eigen::Index j = 0; j < m; ++j) add(bwd[std::size_t(j)], j, T_.mass(j) * robustWeight(db[std::size_t(j)], sigma));
+        if (a.anchored && !anchors_.empty()) {
+            const double alpha = o_.anchor_weight * (o_.landmarks ? 1.0 : std::pow(double(o_.first_shell) / double(k), o_.anchor_fade));
+            std::vector<double> r(anchors_.size());
+            for (std::size_t q = 0; q < anchors_.size(); ++q)
+                r[q] = (P.row(anchors_[q].first) - target.row(anchors_[q].second)).norm();
+            const double sa = median(r);
+            for (std::size_t q = 0; q < anchors_.size(); ++q)
+                add(anchors_[q].first, anchors_[q].second, alpha / double(anchors_.size()) * robustWeight(r[q], sa));
+        }
+        // C: orthogonal Procrustes, maximising Σ w ψ_jᵀ C φ_i.
+        const Eigen::MatrixXd H = spectral.transpose() * Pk; // k×k
+        Eigen::BDCSVD<Eigen::MatrixXd> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+        a.C.setZero();
+        a.C.topLeftCorner(k, k) = svd.matrixU() * svd.matrixV().transpose();
+        a.hasC = true;
+        // τ: least squares of Σ ω_i |base_i + φ_i τ − goal_i/ω_i|² + μ τᵀΛτ.
+        Eigen::MatrixXd G = Pk.transpose() * (omega.asDiagonal() * Pk);
+        G.diagonal() += o_.smoothness * S_.lambda.head(k).cwiseMax(0.0);
+        G.diagonal().array() += 1e-12;
+        const Eigen::MatrixXd rhs = Pk.transpose() * (goal - omega.asDiagonal() * base);
+        a.tau.setZero();
+        a.tau.topRows(k) = G.ldlt().solve(rhs);
+        a.bending = std::sqrt(o_.smoothness * (a.tau.topRows(k).array().square().colwise() * S_.lambda.head(k).cwiseMax(0.0).array()).sum());
+    }
+
+    /// Runs the shells from `from` to `to` (inclusive, by index into shells).
+    void run(Alignment& a, const std::vector<int>& shells, std::size_t from, std::size_t to) const {
+        for (std::size_t i = from; i <= to && i < shells.size(); ++i) {
+            for (int it = 0; it < o_.iterations; ++it) round(a, shells[i], false);
+        }
+    }
+
+private:
+    const Shape& S_;
+    const Shape& T_;
+    const std::vector<std::pair<int, int>>& anchors_; ///< in work-mesh vertices
+    const RefineOptions& o_;
+    int K_ = 0;
+};
+
+std::vector<int> shellSchedule(const RefineOptions& o, int maxShell) {
+    std::vector<int> shells;
+    const int last = std::min(o.last_shell, maxShell);
+    double k = std::max(2, std::min(o.first_shell, last));
+    for (;;) {
+        const int ki = std::min(last, int(std::lround(k)));
+        if (shells.empty() || ki > shells.back()) shells.push_back(ki);
+        if (ki >= last) break;
+        k *= std::max(1.01, o.shell_growth);
+    }
+    return shells;
+}
+
+} // namespace
+
+Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<std::pair<int, int>>& anchors,
+                     const RefineOptions& options) {
+    const auto begin = Clock::now();
+    for (const auto& [a, b] : anchors)
+        if (a < 0 || b < 0 || std::size_t(a) >= source.vertices.size() || std::size_t(b) >= target.vertices.size())
+            throw InputError("refine: an anchor vertex is out of range");
+    // The starts compete on small copies of the meshes, the winner is aligned on the finer ones.
+    Shape S, T, Sc, Tc;
+    const std::size_t fine = options.max_vertices, coarse = std::min(options.hypothesis_vertices, fine);
+    tbb::parallel_invoke([&] { S = prepareShape(source, fine, options.last_shell, "source"); },
+                         [&] { T = prepareShape(target, fine, options.last_shell, "target"); },
+                         [&] { Sc = prepareShape(source, coarse, options.last_shell, "source"); },
+                         [&] { Tc = prepareShape(target, coarse, options.last_shell, "target"); });
+    const auto workAnchors = [&](const Shape& a, const Shape& b) {
+        std::vector<std::pair<int, int>> work;
+        for (const auto& [i, j] : anchors)
+            work.emplace_back(a.dec.representative[std::size_t(i)], b.dec.representative[std::size_t(j)]);
+        return work;
+    };
+    const std::vector<std::pair<int, int>> work = workAnchors(S, T), workCoarse = workAnchors(Sc, Tc);
+    Refinement out;
+    out.source_vertices = std::size_t(S.X.rows());
+    out.target_vertices = std::size_t(T.X.rows());
+
+    // The starts: poses in the normalised frame that both copies share.
+    std::vector<Alignment> starts;
+    if (workCoarse.size() >= 3) {
+        Alignment a;
+        a.name = options.landmarks ? "landmarks" : "seed";
+        a.anchored = true;
+        std::vector<Eigen::Vector3d> p, q;
+        for (const auto& [i, j] : anchors) p.push_back(S.full.vertices[std::size_t(i)]), q.push_back(T.full.vertices[std::size_t(j)]);
+        anchorPose(p, q, a.R, a.t);
+        starts.push_back(a);
+    }
+    if ((options.seedless_starts && !options.landmarks) || starts.empty()) {
+        const Eigen::Vector3d cs = Sc.X.transpose() * Sc.mass, ct = Tc.X.transpose() * Tc.mass;
+        const auto axes = [](const Shape& s, const Eigen::Vector3d& c) {
+            const Eigen::MatrixXd d = s.X.rowwise() - c.transpose();
+            Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(d.transpose() * s.mass.asDiagonal() * d);
+            return Eigen::Matrix3d(es.eigenvectors());
+        };
+        const Eigen::Matrix3d Es = axes(Sc, cs), Et = axes(Tc, ct);
+        for (int flip = 0; flip < 4; ++flip) {
+            Eigen::Vector3d d(flip & 1 ? -1.0 : 1.0, flip & 2 ? -1.0 : 1.0, 1.0);
+            if ((Et * d.asDiagonal() * Es.transpose()).determinant() < 0) d(2) = -1.0;
+            Alignment a;
+            a.name = std::string("axes ") + (d(0) > 0 ? "+" : "-") + (d(1) > 0 ? "+" : "-") + (d(2) > 0 ? "+" : "-");
+            a.R = Et * d.asDiagonal() * Es.transpose();
+            a.t = ct - a.R * cs;
+            starts.push_back(a);
+        }
+    }
+    if (!options.only_starts.empty()) {
+        std::vector<Alignment> kept;
+        for (const auto& a : starts)
+            if (std::find(options.only_starts.begin(), options.only_starts.end(), a.name) != options.only_starts.end())
+                kept.push_back(a);
+        if (kept.empty()) throw InputError("refine: none of the starts asked for exists");
+        starts = std::move(kept);
+    }
+    // Each start through every shell and the meshes themselves; the lowest final energy wins.
+    const auto align = [&](const Shape& s, const Shape& t, const std::vector<std::pair<int, int>>& w, Alignment& a) {
+        const Aligner aligner(s, t, w, options);
+        const std::vector<int> shells = shellSchedule(options, aligner.maxShell());
+        aligner.start(a);
+        aligner.run(a, shells, 0, shells.size() - 1);
+        for (int it = 0; it < options.iterations; ++it) aligner.round(a, shells.back(), true);
+        return shells;
+    };
+    for (auto& a : starts) {
+        align(Sc, Tc, workCoarse, a);
+        out.hypotheses.push_back({a.name, a.energy, -1.0, false});
+        out.hypotheses.back().bending = a.bending;
+    }
+    // The finalists, by coarse energy (ties: the earlier start), are aligned on the finer copies.
+    std::vector<std::size_t> order(starts.size());
+    std::iota(order.begin(), order.end(), 0);
+    const auto total = [](const Alignment& a) { return a.energy + a.bending; };
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return total(starts[x]) < total(starts[y]); });
+    order.resize(std::min<std::size_t>(order.size(), std::size_t(std::max(1, options.finalists))));
+    Alignment a;
+    std::size_t win = order.front();
+    for (std::size_t f = 0; f < order.size(); ++f) {
+        Alignment candidate = starts[order[f]];
+        out.shells = align(S, T, work, candidate);
+        out.hypotheses[order[f]].fine_energy = candidate.energy;
+        out.hypotheses[order[f]].fine_bending = candidate.bending;
+        if (f == 0 || total(candidate) < total(a)) a = std::move(candidate), win = order[f];
+    }
+    out.hypotheses[win].won = true;
+    out.energy = a.energy;
+
+    // Every input vertex: it moves with the coarse vertex it was merged into, and takes the
+    // target vertex nearest in position and normal among those merged into the coarse image
+    // or its neighbours.
+    const int K = out.shells.back();
+    const Eigen::MatrixXd displacement = S.phi.leftCols(K) * a.tau.topRows(K);
+    const std::size_t n = source.vertices.size(), m = target.vertices.size();
+    Eigen::MatrixXd Pfull(Eigen::Index(n), 3), Yfull(Eigen::Index(m), 3);
+    for (std::size_t v = 0; v < n; ++v)
+        Pfull.row(Eigen::Index(v)) = (a.R * S.full.vertices[v] + a.t).transpose() +
+                                     displacement.row(S.dec.representative[v]);
+    for (std::size_t w = 0; w < m; ++w) Yfull.row(Eigen::Index(w)) = T.full.vertices[w].transpose();
+    const RowMatrix Ns = vertexNormals(S.full, Pfull), Nt = vertexNormals(T.full, Yfull);
+    std::vector<std::vector<int>> members(std::size_t(T.X.rows())), around(std::size_t(T.X.rows()));
+    for (std::size_t w = 0; w < m; ++w) members[std::size_t(T.dec.representative[w])].push_back(int(w));
+    for (const auto& f : T.dec.mesh.faces)
+        for (int e = 0; e < 3; ++e) around[std::size_t(f[e])].push_back(f[(e + 1) % 3]);
+    for (auto& l : around) {
+        std::sort(l.begin(), l.end());
+        l.erase(std::unique(l.begin(), l.end()), l.end());
+    }
+    out.dense.assign(n, -1);
+    const double wn2 = options.normal_weight * options.normal_weight;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {
+        for (std::size_t v = r.begin(); v < r.end(); ++v) {
+            const int image = a.forward[std::size_t(S.dec.representative[v])];
+            double best = std::numeric_limits<double>::infinity();
+            int at = -1;
+            const auto consider = [&](int c) {
+                for (int w : members[std::size_t(c)]) {
+                    const double d = (Pfull.row(Eigen::Index(v)) - Yfull.row(w)).squaredNorm() +
+                                     wn2 * (Ns.row(Eigen::Index(v)) - Nt.row(w)).squaredNorm();
+                    if (d < best || (d == best && w < at)) best = d, at = w;
+                }
+            };
+            consider(image);
+            for (int c : around[std::size_t(image)]) consider(c);
+            out.dense[v] = at >= 0 ? at : T.dec.original[std::size_t(image)];
+        }
+    });
+    out.seconds = std::chrono::duration<double>(Clock::now() - begin).count();
+    return out;
+}
+
+} // namespace topomatch

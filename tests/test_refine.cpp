@@ -1,0 +1,176 @@
+// The smooth-shell refinement: a re-posed copy of the capsule figure with its vertex order
+// known (a noisy seed and a mirrored seed refined to the truth), open meshes with several
+// components, the glued figure's parts kept, and `none` giving the seed.
+#include "topomatch/refine.h"
+
+#include "topomatch/evaluate.h"
+#include "topomatch/io.h"
+#include "topomatch/method.h"
+#include "topomatch/shapes.h"
+#include "topomatch/transfer.h"
+#include "helpers.h"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+using namespace topomatch;
+using V = Eigen::Vector3d;
+
+namespace {
+
+const std::string kData = TOPOMATCH_DATA_DIR;
+
+double smoothstep(double x) {
+    x = std::clamp(x, 0.0, 1.0);
+    return x * x * (3.0 - 2.0 * x);
+}
+
+/// The free figure re-posed: the upper body bowed forward, the left arm (x < 0) raised, then
+/// turned a quarter about z and moved. Vertex v of the copy is vertex v of the figure.
+Mesh reposed(const Mesh& figure) {
+    Mesh m = figure;
+    for (auto& p : m.vertices) {
+        // Left arm: about the shoulder (−0.2, 0, 1.4), outward and up, fading in from the torso.
+        const double arm = smoothstep((-p.x() - 0.18) / 0.08) * smoothstep((p.z() - 0.95) / 0.1);
+        const V shoulder(-0.2, 0.0, 1.4);
+        p = shoulder + Eigen::AngleAxisd(-0.7 * arm, V::UnitY()) * (p - shoulder);
+        // Bow: about the x axis through the hips, growing from the waist to the shoulders.
+        const double bow = 0.5 * smoothstep((p.z() - 0.9) / 0.6);
+        const V hips(0.0, 0.0, 0.9);
+        p = hips + Eigen::AngleAxisd(bow, V::UnitX()) * (p - hips);
+    }
+    const Eigen::AngleAxisd turn(M_PI / 2, V::UnitZ());
+    for (auto& p : m.vertices) p = turn * p + V(0.4, -0.3, 0.2);
+    return m;
+}
+
+/// Princeton error of a map onto the copy whose truth is the identity.
+double identityError(const Mesh& source, const Mesh& target, const std::vector<int>& map) {
+    const GroundTruth gt = parseGroundTruth("identity", "", "", source.vertices.size(), target.vertices.size());
+    return evaluateMap(target, map, gt, 0.1).mean_error;
+}
+
+/// Every 100th vertex as an anchor; those with k % 5 < 2 (40%) sent to a far vertex.
+std::vector<std::pair<int, int>> noisyAnchors(std::size_t n) {
+    std::vector<std::pair<int, int>> a;
+    for (std::size_t v = 0, k = 0; v < n; v += 100, ++k)
+        a.emplace_back(int(v), k % 5 < 2 ? int((v + n / 2) % n) : int(v));
+    return a;
+}
+
+} // namespace
+
+TEST_CASE("a re-posed figure: a seed with 40% wrong anchors is refined to the truth") {
+    const Mesh figure = readMesh(kData + "/figure_free.off");
+    const Mesh copy = reposed(figure);
+    const auto anchors = noisyAnchors(figure.vertices.size());
+    std::vector<int> sa, ta;
+    for (const auto& [a, b] : anchors) sa.push_back(a), ta.push_back(b);
+    const double seed = identityError(figure, copy, denseMapFromAnchors(figure, copy, sa, ta).dense);
+    const Refinement r = refineMap(figure, copy, anchors);
+    REQUIRE(r.dense.size() == figure.vertices.size());
+    const double refined = identityError(figure, copy, r.dense);
+    std::string won;
+    for (const auto& h : r.hypotheses) won += h.won ? h.name : "";
+    MESSAGE("seed " << seed << ", refined " << refined << " (start " << won << ", " << r.seconds << " s)");
+    CHECK(r.hypotheses.size() == 5); // the seed and four principal-axis starts
+    CHECK(r.shells.front() == 6);
+    CHECK(r.shells.back() == 200);
+    // Measured: seed 0.144, refined 0.011 (the start "axes --+" won; 5.5 s under a parallel load).
+    CHECK(seed > 0.1);
+    CHECK(refined < 0.03);
+}
+
+TEST_CASE("a mirrored seed: the refinement finds the unmirrored map") {
+    const Mesh figure = readMesh(kData + "/figure_free.off");
+    const Mesh copy = reposed(figure);
+    // Each anchor sent to the vertex nearest its mirror image x → −x: left and right swapped.
+    std::vector<std::pair<int, int>> anchors;
+    for (std::size_t v = 0; v < figure.vertices.size(); v += 100) {
+        const V m(-figure.vertices[v].x(), figure.vertices[v].y(), figure.vertices[v].z());
+        std::size_t best = 0;
+        for (std::size_t w = 0; w < figure.vertices.size(); ++w)
+            if ((figure.vertices[w] - m).squaredNorm() < (figure.vertices[best] - m).squaredNorm()) best = w;
+        anchors.emplace_back(int(v), int(best));
+    }
+    std::vector<int> sa, ta;
+    for (const auto& [a, b] : anchors) sa.push_back(a), ta.push_back(b);
+    const double seed = identityError(figure, copy, denseMapFromAnchors(figure, copy, sa, ta).dense);
+    const Refinement r = refineMap(figure, copy, anchors);
+    const double refined = identityError(figure, copy, r.dense);
+    std::string won;
+    for (const auto& h : r.hypotheses) won += h.won ? h.name : "";
+    MESSAGE("mirrored seed " << seed << ", refined " << refined << " (start " << won << ")");
+    // Measured: seed 0.431, refined 0.011. The seed's own start ends mirrored (0.50): only the
+    // principal-axis start "axes --+" finds the truth, and wins on the fine copies' energy.
+    CHECK(seed > 0.2);
+    CHECK(refined < 0.03);
+}
+
+TEST_CASE("open meshes with several components and unequal vertex counts") {
+    const Mesh figure = readMesh(kData + "/figure_free.off");
+    Mesh open = figure;
+    // A hole: the faces of the head's top; and a small ball beside the figure.
+    std::vector<std::array<int, 3>> kept;
+    for (const auto& f : open.faces)
+        if (open.vertices[std::size_t(f[0])].z() < 1.7) kept.push_back(f);
+    open.faces = kept;
+    const Mesh ball = makeSphere(0.05, 2);
+    const int offset = int(open.vertices.size());
+    for (const auto& p : ball.vertices) open.vertices.push_back(p + V(1.0, 0.0, 0.5));
+    for (const auto& f : ball.faces) open.faces.push_back({f[0] + offset, f[1] + offset, f[2] + offset});
+    const Mesh copy = reposed(figure);
+    const Refinement r = refineMap(open, copy, noisyAnchors(figure.vertices.size()));
+    REQUIRE(r.dense.size() == open.vertices.size());
+    for (int w : r.dense) REQUIRE((w >= 0 && std::size_t(w) < copy.vertices.size()));
+    // The figure's own vertices (the ball has no truth).
+    std::vector<int> body(r.dense.begin(), r.dense.begin() + offset);
+    std::vector<int> head;
+    double error = 0.0;
+    std::size_t n = 0;
+    const double scale = std::sqrt(surfaceArea(copy));
+    for (int v = 0; v < offset; ++v)
+        if (figure.vertices[std::size_t(v)].z() < 1.6) // away from the hole
+            error += (copy.vertices[std::size_t(body[std::size_t(v)])] - copy.vertices[std::size_t(v)]).norm() / scale, ++n;
+    MESSAGE("mean Euclidean error off the head " << error / double(n));
+    CHECK(error / double(n) < 0.03); // measured 0.015
+}
+
+TEST_CASE("bad anchors and meshes are refused") {
+    const Mesh ball = makeSphere(1.0, 2);
+    CHECK_THROWS_AS(refineMap(ball, ball, {{0, int(ball.vertices.size())}}), InputError);
+    CHECK_THROWS_AS(refineMap(Mesh{}, ball, {}), InputError);
+    CHECK(parseRefineMethod("shells") == RefineMethod::Shells);
+    CHECK(parseRefineMethod("none") == RefineMethod::None);
+    CHECK_THROWS_AS(parseRefineMethod("icp"), InputError);
+}
+
+TEST_CASE("the method with the refinement: the glued figure's parts kept, and none gives the seed") {
+    const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
+    MethodOptions o;
+    o.voxels = 40000;
+    o.outer_voxels = 80000;
+    o.match.samples = 60;
+    const MethodResult refined = matchShapes(glued, free, o);
+    o.refine.method = RefineMethod::None;
+    const MethodResult seed = matchShapes(glued, free, o);
+    REQUIRE(refined.found);
+    REQUIRE(refined.refined);
+    CHECK(!seed.refined);
+    CHECK(refined.seed_dense == seed.dense); // the seed is the paper's map, unchanged
+    CHECK(refined.seed_target_samples == seed.target_samples);
+    CHECK(refined.source_samples == seed.source_samples);
+    for (std::size_t k = 0; k < refined.source_samples.size(); ++k)
+        CHECK(refined.target_samples[k] == refined.dense[std::size_t(refined.source_samples[k])]);
+    const double before = testutil::partAgreement(glued, free, seed.dense, true, false);
+    const double after = testutil::partAgreement(glued, free, refined.dense, true, false);
+    const double arms = testutil::partAgreement(glued, free, refined.dense, true, false, LeftForearm, false, LeftUpperArm);
+    const double swapped = testutil::partAgreement(glued, free, refined.dense, true, false, LeftForearm, true, LeftUpperArm);
+    MESSAGE("parts: seed " << before << ", refined " << after << "; upper arms " << arms << " (other side " << swapped
+                           << ")");
+    // Measured: seed 0.744, refined 0.894; upper arms 0.824, none on the other side.
+    CHECK(after > before);
+    CHECK(after > 0.8);
+    CHECK(swapped < 0.05);
+}
