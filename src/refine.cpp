@@ -342,6 +342,13 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         if (a < 0 || b < 0 || std::size_t(a) >= source.vertices.size() || std::size_t(b) >= target.vertices.size())
             throw InputError("refine: an anchor vertex is out of range");
     // The starts compete on small copies of the meshes, the winner is aligned on the finer ones.
+    Refinement out;
+    auto lap = Clock::now();
+    const auto stage = [&](const char* name) {
+        const auto now = Clock::now();
+        out.stage_seconds.emplace_back(name, std::chrono::duration<double>(now - lap).count());
+        lap = now;
+    };
     Shape S, T, Sc, Tc;
     const std::size_t fine = options.max_vertices, coarse = std::min(options.hypothesis_vertices, fine);
     tbb::parallel_invoke([&] { S = prepareShape(source, fine, options.last_shell, "source"); },
@@ -355,7 +362,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         return work;
     };
     const std::vector<std::pair<int, int>> work = workAnchors(S, T), workCoarse = workAnchors(Sc, Tc);
-    Refinement out;
+    stage("decimate and eigenpairs");
     out.source_vertices = std::size_t(S.X.rows());
     out.target_vertices = std::size_t(T.X.rows());
 
@@ -410,6 +417,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         out.hypotheses.push_back({a.name, a.energy, -1.0, false});
         out.hypotheses.back().bending = a.bending;
     }
+    stage("starts");
     // The finalists, by coarse energy (ties: the earlier start), are aligned on the finer copies.
     std::vector<std::size_t> order(starts.size());
     std::iota(order.begin(), order.end(), 0);
@@ -427,6 +435,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     }
     out.hypotheses[win].won = true;
     out.energy = a.energy;
+    stage("finalists");
 
     // Every input vertex: it moves with the coarse vertex it was merged into, and takes the
     // target vertex nearest in position and normal among those merged into the coarse image
@@ -467,6 +476,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
             out.dense[v] = at >= 0 ? at : T.dec.original[std::size_t(image)];
         }
     });
+    stage("every vertex");
     out.seconds = std::chrono::duration<double>(Clock::now() - begin).count();
     return out;
 }

@@ -215,6 +215,7 @@ TEST_CASE("the whole method gives byte-identical maps, pictures and reports (tim
             j.erase(k);
         for (auto& f : j["fields"]) f.erase("seconds");
         j["refine"].erase("seconds");
+        j["refine"].erase("stage_seconds");
         reports[t - 1] = j;
     }
     CHECK(reports[0].dump() == reports[1].dump());

@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
             std::printf("  %-10s %.5f %.5f  bend %.5f %.5f%s\n", h.name.c_str(), h.energy, h.fine_energy, h.bending, h.fine_bending, h.won ? " *" : "");
         std::printf("energy %.5f, %zu shells to k=%d, %zu/%zu vertices, %.2f s\n", r.energy, r.shells.size(),
                     r.shells.back(), r.source_vertices, r.target_vertices, r.seconds);
+        for (const auto& [name, sec] : r.stage_seconds) std::printf("  %s %.2f s\n", name.c_str(), sec);
         topomatch::writeMap(argv[4], r.dense);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "refine_dev: %s\n", e.what());

@@ -87,6 +87,7 @@ struct Refinement {
     double energy = 0.0;                     ///< of the winner at the finest shell
     std::size_t source_vertices = 0, target_vertices = 0; ///< of the meshes aligned (decimated)
     double seconds = 0.0;
+    std::vector<std::pair<std::string, double>> stage_seconds; ///< its parts, in order
 };
 
 /// Refines a map from matched anchor vertices (pairs source vertex, target vertex; may be

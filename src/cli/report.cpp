@@ -119,7 +119,12 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
                        {"shells", f.shells},
                        {"energy", f.energy},
                        {"aligned_vertices", {{"source", f.source_vertices}, {"target", f.target_vertices}}},
-                       {"seconds", f.seconds}};
+                       {"seconds", f.seconds},
+                       {"stage_seconds", [&] {
+                            Json parts = Json::object();
+                            for (const auto& [name, sec] : f.stage_seconds) parts[name] = sec;
+                            return parts;
+                        }()}};
     } else {
         j["refine"] = {{"method", "none"}};
     }
