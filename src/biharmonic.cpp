@@ -67,7 +67,7 @@ private:
 };
 } // namespace
 
-LaplaceEigenpairs laplaceEigenpairs(const Mesh& mesh, int eigenpairs) {
+LaplaceEigenpairs laplaceEigenpairs(const Mesh& mesh, int eigenpairs, double tolerance) {
     const Eigen::Index n = Eigen::Index(mesh.vertices.size());
     if (n < 4) throw std::invalid_argument("biharmonic: the mesh has fewer than 4 vertices");
     if (eigenpairs < 1) throw std::invalid_argument("biharmonic: eigenpairs must be positive");
@@ -94,7 +94,7 @@ LaplaceEigenpairs laplaceEigenpairs(const Mesh& mesh, int eigenpairs) {
     Spectra::SymGEigsShiftSolver<ShiftInvert, Spectra::SparseSymMatProd<double>, Spectra::GEigsMode::ShiftInvert> eigs(
         op, bop, nev, ncv, sigma);
     eigs.init();
-    eigs.compute(Spectra::SortRule::LargestMagn, 1000, 1e-10, Spectra::SortRule::SmallestAlge);
+    eigs.compute(Spectra::SortRule::LargestMagn, 1000, tolerance, Spectra::SortRule::SmallestAlge);
     if (eigs.info() != Spectra::CompInfo::Successful)
         throw std::runtime_error("biharmonic: the eigen-solver did not converge");
     const Eigen::VectorXd values = eigs.eigenvalues();

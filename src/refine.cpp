@@ -66,7 +66,9 @@ Shape prepareShape(const Mesh& mesh, std::size_t maxVertices, int eigenpairs, co
     s.mass /= s.mass.sum();
 
     const int K = std::max(1, std::min<int>(eigenpairs, int(n) - 3));
-    const LaplaceEigenpairs e = laplaceEigenpairs(w, K);
+    // An alignment basis needs no more digits than this (a tenth of the time of 1e-10 was not
+    // the aim: the cost is the Lanczos restarts the tighter tolerance needs).
+    const LaplaceEigenpairs e = laplaceEigenpairs(w, K, 1e-6);
     // The constant, then the eigenvectors, made M-orthonormal (several components make the
     // dropped constant one of several null vectors; Gram–Schmidt keeps the span clean).
     Eigen::MatrixXd basis(n, e.vectors.cols() + 1);

@@ -34,7 +34,8 @@ struct LaplaceEigenpairs {
     Eigen::MatrixXd vectors; ///< one column per eigenpair
     double area = 0.0;
 };
-LaplaceEigenpairs laplaceEigenpairs(const Mesh& mesh, int eigenpairs);
+/// `tolerance`: the Lanczos solver's relative accuracy of each eigenvalue.
+LaplaceEigenpairs laplaceEigenpairs(const Mesh& mesh, int eigenpairs, double tolerance = 1e-10);
 
 class BiharmonicDistance {
 public:

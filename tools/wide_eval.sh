@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# The wider dev evaluation of issue 13, with its pair list fixed before any result was seen:
+# 40 ordered FAUST_r pairs among tr_reg_000-019 (each i to i+1 and to i+10, mod 20) and the
+# consecutive within-class TOSCA_r pairs (cat0->cat1, ..., in numeric order, both directions),
+# run with `topomatch batch` at the defaults (or the given options) and scored on every vertex
+# with the .vts ground truth; prints each pair, the mean, and the pairs above 0.15.
+#   tools/wide_eval.sh DATA_DIR OUT_DIR [-j N] [batch options...]
+set -euo pipefail
+data=$(readlink -f "${1:?usage: wide_eval.sh DATA_DIR OUT_DIR [-j N] [options]}")
+out=${2:?usage: wide_eval.sh DATA_DIR OUT_DIR [-j N] [options]}
+shift 2
+jobs=2
+if [[ ${1:-} == -j ]]; then jobs=${2:?-j needs a number}; shift 2; fi
+here=$(cd "$(dirname "$0")" && pwd)
+bin=${TOPOMATCH:-$here/../build/topomatch}
+mkdir -p "$out"
+out=$(readlink -f "$out")
+pairs="$out/pairs.tsv"
+f="$data/faust-r-dev" t="$data/tosca-r-dev"
+{
+  echo "# SOURCE TARGET NAME TRUTH"
+  for i in $(seq 0 19); do
+    for d in 1 10; do
+      a=$(printf 'tr_reg_%03d' "$i") b=$(printf 'tr_reg_%03d' $(( (i + d) % 20 )))
+      echo "$f/$a.off $f/$b.off $a-$b vts:$f/corres/$a.vts,$f/corres/$b.vts"
+    done
+  done
+  for class in cat centaur horse; do
+    shapes=$(ls "$t" | sed -n "s/^\($class[0-9]*\)\.off$/\1/p" | sort -V)
+    prev=
+    for s in $shapes; do
+      if [[ -n $prev ]]; then
+        echo "$t/$prev.off $t/$s.off $prev-$s vts:$t/corres/$prev.vts,$t/corres/$s.vts"
+        echo "$t/$s.off $t/$prev.off $s-$prev vts:$t/corres/$s.vts,$t/corres/$prev.vts"
+      fi
+      prev=$s
+    done
+  done
+} > "$pairs"
+"$bin" batch "$pairs" --out-dir "$out" --cache "$out/cache" -j "$jobs" -q "$@" || true
+python3 - "$out/summary.tsv" <<'PY'
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1]), delimiter='\t'))
+ok = [r for r in rows if r['mean_error'] not in ('-', '')]
+for r in rows:
+    print(f"{r['name']:24s} {r['status']:4s} {r['side']:6s} {r['mean_error']:>9s} {r['mean_error_sym']:>9s} {r.get('refine_start', '-')}")
+if ok:
+    e = [float(r['mean_error']) for r in ok]
+    print(f"{len(ok)} of {len(rows)} pairs scored: mean error {sum(e) / len(e):.4f}, "
+          f"{sum(x > 0.15 for x in e)} above 0.15, worst {max(e):.4f}")
+PY
