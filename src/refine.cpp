@@ -66,8 +66,7 @@ Shape prepareShape(const Mesh& mesh, std::size_t maxVertices, int eigenpairs, co
     s.mass /= s.mass.sum();
 
     const int K = std::max(1, std::min<int>(eigenpairs, int(n) - 3));
-    // An alignment basis needs no more digits than this (a tenth of the time of 1e-10 was not
-    // the aim: the cost is the Lanczos restarts the tighter tolerance needs).
+    // An alignment basis needs no more than six digits; the tighter default costs restarts.
     const LaplaceEigenpairs e = laplaceEigenpairs(w, K, 1e-6);
     // The constant, then the eigenvectors, made M-orthonormal (several components make the
     // dropped constant one of several null vectors; Gram–Schmidt keeps the span clean).
@@ -76,7 +75,7 @@ Shape prepareShape(const Mesh& mesh, std::size_t maxVertices, int eigenpairs, co
     basis.rightCols(e.vectors.cols()) = e.vectors;
     Eigen::VectorXd values(basis.cols());
     values(0) = 0.0;
-    values.tail(e.values.size()) = e.values; // the mesh has unit area: values for unit area
+    values.tail(e.values.size()) = e.values; // the copy has about unit area: values for unit area
     Eigen::Index kept = 0;
     for (Eigen::Index c = 0; c < basis.cols(); ++c) {
         Eigen::VectorXd v = basis.col(c);
@@ -304,7 +303,8 @@ public:
         const Eigen::MatrixXd rhs = Pk.transpose() * (goal - omega.asDiagonal() * base);
         a.tau.setZero();
         a.tau.topRows(k) = G.ldlt().solve(rhs);
-        a.bending = std::sqrt(o_.smoothness * (a.tau.topRows(k).array().square().colwise() * S_.lambda.head(k).cwiseMax(0.0).array()).sum());
+        const Eigen::ArrayXd lambda = S_.lambda.head(k).cwiseMax(0.0).array();
+        a.bending = std::sqrt(o_.smoothness * (a.tau.topRows(k).array().square().colwise() * lambda).sum());
     }
 
     /// Runs the shells from `from` to `to` (inclusive, by index into shells).
