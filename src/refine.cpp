@@ -307,11 +307,10 @@ public:
         a.bending = std::sqrt(o_.smoothness * (a.tau.topRows(k).array().square().colwise() * lambda).sum());
     }
 
-    /// Runs the shells from `from` to `to` (inclusive, by index into shells).
-    void run(Alignment& a, const std::vector<int>& shells, std::size_t from, std::size_t to) const {
-        for (std::size_t i = from; i <= to && i < shells.size(); ++i) {
-            for (int it = 0; it < o_.iterations; ++it) round(a, shells[i], false);
-        }
+    /// Every shell in turn, `iterations` rounds each.
+    void run(Alignment& a, const std::vector<int>& shells) const {
+        for (int k : shells)
+            for (int it = 0; it < o_.iterations; ++it) round(a, k, false);
     }
 
 private:
@@ -410,7 +409,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         const Aligner aligner(s, t, w, options);
         const std::vector<int> shells = shellSchedule(options, aligner.maxShell());
         aligner.start(a);
-        aligner.run(a, shells, 0, shells.size() - 1);
+        aligner.run(a, shells);
         for (int it = 0; it < options.iterations; ++it) aligner.round(a, shells.back(), true);
         return shells;
     };

@@ -77,6 +77,8 @@ struct RefineHypothesis {
     double energy = 0.0;   ///< mean product-space distance, both directions, after the last round
     double fine_energy = -1.0; ///< the same on the finer copies, for the finalists (−1: not one)
     bool won = false;
+    /// √(μ τᵀΛτ), the displacement's Dirichlet energy as a length, on each copy: the starts
+    /// are ranked by energy + bending.
     double bending = 0.0, fine_bending = 0.0;
 };
 
