@@ -10,10 +10,13 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <map>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -131,8 +134,10 @@ PairRecord fromJson(const Json& j) {
     return r;
 }
 
-/// The record of an earlier run, if it is complete and was made from the same inputs and options.
-bool readRecord(const std::string& path, const std::string& print, const std::string& mapPath, PairRecord& out) {
+/// The record of an earlier run, if it is complete and was made from the same inputs and options;
+/// failures only with `failures` (a batch tries them again, a merge reports them).
+bool readRecord(const std::string& path, const std::string& print, const std::string& mapPath, PairRecord& out,
+                bool failures = false) {
     if (!fs::exists(path)) return false;
     try {
         std::ifstream in(path);
@@ -140,10 +145,17 @@ bool readRecord(const std::string& path, const std::string& print, const std::st
         if (j.value("fingerprint", "") != print) return false;
         out = fromJson(j);
         if (out.status == "ok" && (!fs::exists(mapPath) || !fs::exists(sparseMapPath(mapPath)))) return false;
-        return out.status != "error"; // failures are tried again
+        return failures || out.status != "error";
     } catch (const std::exception&) {
         return false; // damaged: run the pair again
     }
+}
+
+/// The summary files of a run: summary.tsv/.json, or a shard's summary.shard-I-of-N.tsv/.json.
+std::pair<std::string, std::string> summaryFiles(const std::string& dir, std::size_t index, std::size_t count) {
+    const std::string base =
+        count > 1 ? "summary.shard-" + std::to_string(index) + "-of-" + std::to_string(count) : std::string("summary");
+    return {(fs::path(dir) / (base + ".tsv")).string(), (fs::path(dir) / (base + ".json")).string()};
 }
 
 PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache, const std::string& print) {
@@ -250,6 +262,9 @@ Json summaryJson(const BatchSummary& s) {
     j["resumed"] = s.resumed;
     j["failed"] = s.failed;
     j["no_comparable_levels"] = s.no_levels;
+    if (s.missing > 0) j["missing"] = s.missing;
+    if (s.shard_count > 1)
+        j["shard"] = {{"index", s.shard_index}, {"count", s.shard_count}, {"source", s.shard_source}};
     j["seconds"] = s.seconds;
     std::size_t evaluated = 0;
     double plain = 0, sym = 0, dgrd = 0;
@@ -323,8 +338,9 @@ void checkBatchFiles(const std::vector<BatchPair>& pairs, const BatchOptions& o)
     const fs::path dir(o.out_dir);
     std::vector<std::string> outputs = o.extra_outputs, inputs;
     if (!o.pairs_file.empty()) inputs.push_back(o.pairs_file);
-    outputs.push_back((dir / "summary.tsv").string());
-    outputs.push_back((dir / "summary.json").string());
+    const auto [tsv, json] = summaryFiles(o.out_dir, o.shard_index, o.shard_count);
+    outputs.push_back(tsv);
+    outputs.push_back(json);
     for (const BatchPair& p : pairs) {
         const std::string map = (dir / (p.name + ".txt")).string();
         for (const std::string& f : {map, sparseMapPath(map), (dir / (p.name + ".json")).string()}) outputs.push_back(f);
@@ -338,9 +354,207 @@ void checkBatchFiles(const std::vector<BatchPair>& pairs, const BatchOptions& o)
 }
 } // namespace
 
-BatchSummary runBatch(const std::vector<BatchPair>& pairs, const BatchOptions& options) {
+namespace {
+void tally(BatchSummary& s) {
+    for (const auto& r : s.pairs) {
+        s.resumed += r.resumed;
+        s.failed += r.status == "error";
+        s.no_levels += r.status == "no comparable levels";
+        s.missing += r.status == "missing";
+    }
+}
+
+void writeSummary(const BatchSummary& s, const std::string& dir) {
+    const auto [tsv, json] = summaryFiles(dir, s.shard_index, s.shard_count);
+    writeTextFile(tsv, summaryTsv(s));
+    writeTextFile(json, summaryJson(s).dump(2) + "\n");
+}
+
+/// A shape's fields against one pair's match, in a shard's expected load.
+constexpr double kShapeCost = 0.25;
+
+void checkShard(const BatchOptions& o) {
+    if (o.shard_count < 1 || o.shard_index >= o.shard_count)
+        throw InputError("shard " + std::to_string(o.shard_index) + " of " + std::to_string(o.shard_count) +
+                         ": the index must be below the count");
+}
+} // namespace
+
+std::vector<std::size_t> shardPairs(const std::vector<BatchPair>& pairs, std::size_t count) {
+    count = std::max<std::size_t>(count, 1);
+    // Shapes joined by pairs form groups (union-find over shape paths).
+    std::map<std::string, std::string> up;
+    const std::function<std::string(const std::string&)> root = [&](const std::string& x) {
+        auto it = up.find(x);
+        if (it == up.end()) return up[x] = x;
+        if (it->second == x) return x;
+        return it->second = root(it->second);
+    };
+    for (const BatchPair& p : pairs) {
+        const std::string a = root(p.source), b = root(p.target);
+        if (a != b) up[std::max(a, b)] = std::min(a, b);
+    }
+    struct Group {
+        std::vector<std::size_t> pairs;
+        std::set<std::string> shapes;
+        double cost() const { return double(pairs.size()) + kShapeCost * double(shapes.size()); }
+    };
+    std::map<std::string, Group> byRoot;
+    std::vector<std::string> order; // groups by their first pair
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+        const std::string r = root(pairs[i].source);
+        if (!byRoot.count(r)) order.push_back(r);
+        Group& g = byRoot[r];
+        g.pairs.push_back(i);
+        g.shapes.insert(pairs[i].source);
+        g.shapes.insert(pairs[i].target);
+    }
+    double total = 0.0;
+    for (const auto& [r, g] : byRoot) total += g.cost();
+    const double share = total / double(count);
+
+    std::vector<std::size_t> part(pairs.size(), 0);
+    std::vector<double> load(count, 0.0);
+    std::vector<std::set<std::string>> seen(count);
+    // Groups that fit in one part's share go whole, largest first, each to the least loaded part.
+    std::vector<const Group*> whole, split;
+    for (const std::string& r : order) (byRoot[r].cost() <= share ? whole : split).push_back(&byRoot[r]);
+    std::stable_sort(whole.begin(), whole.end(), [](const Group* a, const Group* b) { return a->cost() > b->cost(); });
+    for (const Group* g : whole) {
+        const std::size_t k = std::size_t(std::min_element(load.begin(), load.end()) - load.begin());
+        for (std::size_t i : g->pairs) part[i] = k;
+        load[k] += g->cost();
+        seen[k].insert(g->shapes.begin(), g->shapes.end());
+    }
+    // The larger groups pair by pair, in list order, where the load grows least.
+    for (const Group* g : split)
+        for (std::size_t i : g->pairs) {
+            std::size_t best = 0;
+            double bestLoad = 0.0;
+            for (std::size_t k = 0; k < count; ++k) {
+                double grown = load[k] + 1.0 + kShapeCost * double(!seen[k].count(pairs[i].source));
+                if (pairs[i].target != pairs[i].source) grown += kShapeCost * double(!seen[k].count(pairs[i].target));
+                if (k == 0 || grown < bestLoad) best = k, bestLoad = grown;
+            }
+            part[i] = best;
+            load[best] = bestLoad;
+            seen[best].insert(pairs[i].source);
+            seen[best].insert(pairs[i].target);
+        }
+    return part;
+}
+
+namespace {
+/// A whole number >= lo from text; InputError naming `what` otherwise.
+std::size_t wholeNumber(const std::string& text, const std::string& what, std::size_t lo) {
+    std::size_t used = 0;
+    unsigned long long x = 0;
+    try {
+        if (text.empty() || !std::isdigit(static_cast<unsigned char>(text[0]))) throw std::invalid_argument(text);
+        x = std::stoull(text, &used);
+    } catch (const std::exception&) {
+        used = 0;
+    }
+    if (used != text.size() || used == 0 || x < lo)
+        throw InputError(what + ": '" + text + "' is not a whole number" + (lo > 0 ? " of at least " + std::to_string(lo) : ""));
+    return std::size_t(x);
+}
+} // namespace
+
+Shard findShard(const std::string& spec, std::size_t count, const std::function<const char*(const char*)>& environment) {
+    Shard s;
+    const auto env = [&](const char* name) -> std::string {
+        const char* v = environment ? environment(name) : nullptr;
+        return v ? std::string(v) : std::string();
+    };
+    const auto check = [](Shard& r) {
+        if (r.index >= r.count)
+            throw InputError(r.source + ": shard " + std::to_string(r.index) + " is not below the count " +
+                             std::to_string(r.count) + " (shards are numbered from 0)");
+        return r;
+    };
+    if (!spec.empty()) {
+        const auto slash = spec.find('/');
+        if (slash == std::string::npos) throw InputError("--shard " + spec + ": expected I/N, e.g. 0/4");
+        s.source = "--shard";
+        s.index = wholeNumber(spec.substr(0, slash), "--shard index", 0);
+        s.count = wholeNumber(spec.substr(slash + 1), "--shard count", 1);
+        if (count > 0 && count != s.count)
+            throw InputError("--shard " + spec + " and --shards " + std::to_string(count) + " disagree");
+        return check(s);
+    }
+    if (const std::string id = env("SLURM_ARRAY_TASK_ID"); !id.empty()) {
+        s.source = "SLURM_ARRAY_TASK_ID";
+        const std::size_t task = wholeNumber(id, "SLURM_ARRAY_TASK_ID", 0);
+        if (count > 0) { // the task id is the shard: resubmitting one task (--array=5) keeps its part
+            s.index = task, s.count = count;
+            return check(s);
+        }
+        const std::string lo = env("SLURM_ARRAY_TASK_MIN"), step = env("SLURM_ARRAY_TASK_STEP"),
+                          n = env("SLURM_ARRAY_TASK_COUNT");
+        if (lo.empty() || n.empty())
+            throw InputError("SLURM_ARRAY_TASK_ID is set without SLURM_ARRAY_TASK_MIN and _COUNT: give --shards N");
+        const std::size_t first = wholeNumber(lo, "SLURM_ARRAY_TASK_MIN", 0),
+                          stride = step.empty() ? 1 : wholeNumber(step, "SLURM_ARRAY_TASK_STEP", 1);
+        if (task < first || (task - first) % stride != 0)
+            throw InputError("SLURM_ARRAY_TASK_ID " + id + " is not in the array's range: give --shards N");
+        s.index = (task - first) / stride;
+        s.count = wholeNumber(n, "SLURM_ARRAY_TASK_COUNT", 1);
+        s.source = "SLURM_ARRAY_TASK_ID (of SLURM_ARRAY_TASK_MIN/_COUNT)";
+        return check(s);
+    }
+    if (const std::string id = env("JOB_COMPLETION_INDEX"); !id.empty()) {
+        if (count == 0) throw InputError("JOB_COMPLETION_INDEX is set: give the number of completions with --shards N");
+        s.source = "JOB_COMPLETION_INDEX";
+        s.index = wholeNumber(id, "JOB_COMPLETION_INDEX", 0);
+        s.count = count;
+        return check(s);
+    }
+    if (count > 1) throw InputError("--shards " + std::to_string(count) + ": no --shard I/N and no array task index "
+                                    "(SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX) in the environment");
+    return s;
+}
+
+BatchSummary mergeBatch(const std::vector<BatchPair>& pairs, const BatchOptions& options) {
+    if (!fs::is_directory(options.out_dir)) throw InputError(options.out_dir + ": no such folder (nothing to merge)");
+    BatchOptions o = options;
+    o.shard_index = 0, o.shard_count = 1;
+    checkBatchFiles(pairs, o);
+    makeOutputDirectories(o.extra_outputs);
+    BatchSummary s;
+    for (const BatchPair& p : pairs) {
+        PairRecord rec;
+        const std::string record = (fs::path(o.out_dir) / (p.name + ".json")).string();
+        const std::string mapPath = (fs::path(o.out_dir) / (p.name + ".txt")).string();
+        if (!readRecord(record, fingerprint(p, o.method, o.eval_vertices), mapPath, rec, true)) {
+            rec = PairRecord();
+            rec.name = p.name, rec.source = p.source, rec.target = p.target, rec.truth = p.truth;
+            rec.status = "missing";
+            rec.message = fs::exists(record) ? record + ": made from other inputs or options, or incomplete"
+                                             : record + ": not written";
+        }
+        s.fields_computed += rec.fields_solved;
+        s.fields_reused += rec.fields_reused;
+        s.seconds += rec.seconds;
+        s.pairs.push_back(std::move(rec));
+    }
+    tally(s);
+    writeSummary(s, o.out_dir);
+    return s;
+}
+
+BatchSummary runBatch(const std::vector<BatchPair>& all, const BatchOptions& options) {
     if (fs::exists(options.out_dir) && !fs::is_directory(options.out_dir))
         throw InputError(options.out_dir + ": is a file, not a folder");
+    checkShard(options);
+    std::vector<BatchPair> pairs;
+    if (options.shard_count > 1) {
+        const std::vector<std::size_t> part = shardPairs(all, options.shard_count);
+        for (std::size_t i = 0; i < all.size(); ++i)
+            if (part[i] == options.shard_index) pairs.push_back(all[i]);
+    } else {
+        pairs = all;
+    }
     checkBatchFiles(pairs, options);
     makeOutputDirectory(options.out_dir);
     makeOutputDirectories(options.extra_outputs);
@@ -382,16 +596,14 @@ BatchSummary runBatch(const std::vector<BatchPair>& pairs, const BatchOptions& o
             },
             tbb::simple_partitioner());
     });
-    for (const auto& r : s.pairs) {
-        s.resumed += r.resumed;
-        s.failed += r.status == "error";
-        s.no_levels += r.status == "no comparable levels";
-    }
+    tally(s);
     s.fields_computed = cache.computed();
     s.fields_reused = cache.reused();
+    s.shard_index = options.shard_index;
+    s.shard_count = options.shard_count;
+    s.shard_source = options.shard_source;
     s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    writeTextFile((fs::path(options.out_dir) / "summary.tsv").string(), summaryTsv(s));
-    writeTextFile((fs::path(options.out_dir) / "summary.json").string(), summaryJson(s).dump(2) + "\n");
+    writeSummary(s, options.out_dir);
     return s;
 }
 

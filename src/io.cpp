@@ -5,6 +5,12 @@
 #include <OpenMesh/Core/IO/importer/BaseImporter.hh>
 
 #include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <condition_variable>
+#include <fcntl.h>
+#include <mutex>
+#include <thread>
 #include <atomic>
 #include <csignal>
 #include <charconv>
@@ -819,8 +825,11 @@ void removeTemporariesOnSignal(const char* program) {
 void writeAtomically(const std::string& path, const std::function<void(const std::string&)>& fill) {
     requireParentDirectory(path);
     const fs::path target(path);
-    const std::string tmp = (target.parent_path() / ("." + target.filename().string() + ".tmp" +
-                                                     std::to_string(::getpid()))).string();
+    // Host, process and a counter: unique among the processes of many machines sharing a folder.
+    static std::atomic<unsigned> counter{0};
+    const std::string tmp = (target.parent_path() / ("." + target.filename().string() + ".tmp." + hostName() + "." +
+                                                     std::to_string(::getpid()) + "." + std::to_string(counter++)))
+                                .string();
     const int slot = claimSlot(tmp);
     try {
         fill(tmp);
@@ -832,6 +841,137 @@ void writeAtomically(const std::string& path, const std::function<void(const std
         throw;
     }
     releaseSlot(slot);
+}
+
+std::string hostName() {
+    char name[256] = {};
+    if (::gethostname(name, sizeof name - 1) != 0 || name[0] == 0) return "localhost";
+    return name;
+}
+
+namespace {
+
+/// What a waiter sees of a lock file: its identity and time (to tell a live holder from a dead
+/// one) and its text ("HOST PID").
+struct LockView {
+    bool exists = false;
+    std::uint64_t inode = 0;
+    std::int64_t mtime_ns = 0;
+    std::string text;
+    bool operator==(const LockView& o) const {
+        return exists == o.exists && inode == o.inode && mtime_ns == o.mtime_ns && text == o.text;
+    }
+};
+
+LockView viewLock(const std::string& path) {
+    LockView v;
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0) return v;
+    v.exists = true;
+    v.inode = std::uint64_t(st.st_ino);
+    v.mtime_ns = std::int64_t(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+    std::ifstream in(path);
+    std::getline(in, v.text);
+    return v;
+}
+
+/// Creates the lock with O_EXCL; false if it exists already.
+bool createLock(const std::string& path) {
+    const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
+    if (fd < 0) {
+        if (errno == EEXIST) return false;
+        throw std::runtime_error(path + ": cannot create the lock file: " + std::strerror(errno));
+    }
+    const std::string text = hostName() + " " + std::to_string(::getpid()) + "\n";
+    const ssize_t written = ::write(fd, text.data(), text.size());
+    (void)written; // an empty lock is still a lock; it only goes stale by time
+    ::close(fd);
+    return true;
+}
+
+/// The holder named in a lock is a process of this host that no longer runs.
+bool holderDead(const std::string& text) {
+    std::istringstream in(text);
+    std::string host;
+    long pid = 0;
+    if (!(in >> host >> pid) || pid <= 0 || host != hostName() || pid == long(::getpid())) return false;
+    return ::kill(pid_t(pid), 0) != 0 && errno == ESRCH;
+}
+
+/// Refreshes a lock's time while its work runs, so that waiters on other hosts see it alive.
+class Heartbeat {
+public:
+    Heartbeat(const std::string& path, double period) {
+        const auto step = std::chrono::duration<double>(period);
+        thread_ = std::thread([this, path, step] {
+            std::unique_lock<std::mutex> lock(mutex_);
+            while (!cv_.wait_for(lock, step, [this] { return stop_; })) ::utimensat(AT_FDCWD, path.c_str(), nullptr, 0);
+        });
+    }
+    ~Heartbeat() {
+        {
+            std::lock_guard<std::mutex> lock(mutex_);
+            stop_ = true;
+        }
+        cv_.notify_all();
+        thread_.join();
+    }
+
+private:
+    std::mutex mutex_;
+    std::condition_variable cv_;
+    bool stop_ = false;
+    std::thread thread_;
+};
+
+} // namespace
+
+bool produceOnce(const std::string& lock, const std::function<bool()>& have, const std::function<void()>& produce,
+                 double stale_seconds) {
+    using Clock = std::chrono::steady_clock;
+    LockView seen;
+    Clock::time_point seenSince = Clock::now();
+    for (;;) {
+        if (have()) return false;
+        if (createLock(lock)) {
+            const int slot = claimSlot(lock); // removed on SIGINT/SIGTERM with the temporaries
+            const auto release = [&] {
+                std::error_code ec;
+                fs::remove(lock, ec);
+                releaseSlot(slot);
+            };
+            try {
+                bool made = false;
+                {
+                    Heartbeat beat(lock, std::clamp(stale_seconds / 8.0, 0.05, 10.0));
+                    if (!have()) {
+                        produce();
+                        made = true;
+                    }
+                }
+                release();
+                return made;
+            } catch (...) {
+                release();
+                throw;
+            }
+        }
+        // Held by another process (or another cache of this one): wait for its product.
+        const LockView now = viewLock(lock);
+        if (!now.exists) continue; // released just now: look again
+        if (!(now == seen)) {
+            seen = now;
+            seenSince = Clock::now();
+        }
+        const double still = std::chrono::duration<double>(Clock::now() - seenSince).count();
+        if (holderDead(now.text) || still > stale_seconds) {
+            // Stale: removed only if it is still the lock judged so (a new holder's lock stays).
+            if (viewLock(lock) == now) ::unlink(lock.c_str());
+            seen = LockView();
+            continue;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
 }
 
 void writeTextFile(const std::string& path, const std::string& text) {

@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -156,6 +157,16 @@ CachePaths cachePaths(const std::string& directory, const std::string& key, Side
     return {(fs::path(directory) / (key + ".vdb")).string(), (fs::path(directory) / (key + ".levels")).string(),
             sweepParameters(side, o)};
 }
+/// Seconds after which a cache lock whose time has not moved is taken for a dead holder's
+/// (TOPOMATCH_CACHE_STALE_SECONDS, default 120: well above NFS's attribute caching of 60 s).
+double cacheStaleSeconds() {
+    if (const char* e = std::getenv("TOPOMATCH_CACHE_STALE_SECONDS")) {
+        char* end = nullptr;
+        const double x = std::strtod(e, &end);
+        if (end != e && *end == 0 && x > 0.0 && std::isfinite(x)) return x;
+    }
+    return 120.0;
+}
 } // namespace
 
 std::shared_ptr<SweepCache::Entry> SweepCache::prepare(const Mesh& mesh, Side side, const MethodOptions& options,
@@ -174,30 +185,36 @@ std::shared_ptr<SweepCache::Entry> SweepCache::prepare(const Mesh& mesh, Side si
     const CachePaths paths = cachePaths(directory_, key, side, options);
     const auto start = Clock::now();
     ShapeSweep s;
-    bool loaded = false;
-    if (!directory_.empty() && fs::exists(paths.vdb) && fs::exists(paths.table)) {
-        try {
-            if (readLevels(paths.table, paths.parameters, s.levels)) {
-                tbb::this_task_arena::isolate([&] { s.field = readField(paths.vdb); });
-                loaded = true;
-            }
-        } catch (const InputError&) {
-            // A damaged cache entry is solved again and overwritten.
-        }
-    }
-    if (!loaded) {
-        s.levels.clear();
+    const auto solve = [&] {
+        s = ShapeSweep();
         // Isolated: while this thread waits inside the solve's parallel loops it must not pick
         // up another pair's work (a batch), which could ask for this entry and its held lock.
         tbb::this_task_arena::isolate([&] {
             s.field = computeField(mesh, side, options);
             growLevels(s.field, options.step, s.levels, kLevelChunk);
         });
-        if (!directory_.empty()) {
-            writeField(paths.vdb, s.field);
-            writeTextFile(paths.table, levelsText(paths.parameters, s.levels));
-        }
+    };
+    if (directory_.empty()) {
+        solve();
         *solved = true;
+    } else {
+        // The folder may be shared by processes on many machines: one of them solves the field
+        // (produceOnce), the others read what it wrote. A damaged entry is solved again.
+        const auto load = [&] {
+            if (!fs::exists(paths.vdb) || !fs::exists(paths.table)) return false;
+            try {
+                if (!readLevels(paths.table, paths.parameters, s.levels)) return false;
+                tbb::this_task_arena::isolate([&] { s.field = readField(paths.vdb); });
+                return true;
+            } catch (const InputError&) {
+                return false;
+            }
+        };
+        *solved = produceOnce((fs::path(directory_) / (key + ".lock")).string(), load, [&] {
+            solve();
+            writeField(paths.vdb, s.field); // the field first: a table is only trusted beside it
+            writeTextFile(paths.table, levelsText(paths.parameters, s.levels));
+        }, cacheStaleSeconds());
     }
     s.seconds = since(start);
     entry->sweep = std::move(s);

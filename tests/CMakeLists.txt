@@ -33,3 +33,6 @@ doctest_discover_tests(topomatch_tests)
 
 # The bad-input table: every case exits as it must with one line on stderr and leaves no file.
 add_test(NAME bad_inputs COMMAND bash ${PROJECT_SOURCE_DIR}/tools/bad_inputs.sh $<TARGET_FILE:topomatch_cli>)
+
+# Four shards at once on one field cache (no Slurm): each field solved once, merge = one process.
+add_test(NAME concurrent_shards COMMAND bash ${PROJECT_SOURCE_DIR}/tools/test_shards.sh $<TARGET_FILE:topomatch_cli>)

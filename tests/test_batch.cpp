@@ -9,7 +9,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <algorithm>
 #include <map>
+#include <sstream>
 
 using namespace topomatch;
 namespace fs = std::filesystem;
@@ -23,6 +25,8 @@ BatchOptions smallBatch(const std::string& out, int jobs) {
     o.method.voxels = 40000;
     o.method.outer_voxels = 80000;
     o.method.match.samples = 50;
+    // Batching is the subject here: the paper's method alone, but for the shard test.
+    o.method.refine.method = RefineMethod::None;
     o.out_dir = out;
     o.cache_dir = out + "/cache";
     o.jobs = jobs;
@@ -174,4 +178,149 @@ TEST_CASE("pairs running at once share the memory limit") {
             CHECK(s.pairs[0].message.find("allowed") != std::string::npos);
         }
     }
+}
+
+TEST_CASE("shards: every pair in one part, the same parts every time, balanced, shared shapes kept together") {
+    const auto pair = [](const std::string& s, const std::string& t) {
+        BatchPair p;
+        p.source = s, p.target = t, p.name = s + "-" + t;
+        return p;
+    };
+    // A star (every pair shares kid00) and two groups of shapes that share nothing with each other.
+    std::vector<BatchPair> list;
+    for (int i = 1; i <= 7; ++i) list.push_back(pair("kid0" + std::to_string(i), "kid00"));
+    for (const char* s : {"a", "b"})
+        for (const char* t : {"a", "b"}) list.push_back(pair(std::string("g") + s, std::string("g") + t));
+    for (const char* s : {"c", "d"})
+        for (const char* t : {"c", "d"}) list.push_back(pair(std::string("h") + s, std::string("h") + t));
+    for (std::size_t n : {1u, 2u, 3u, 5u, 40u}) {
+        CAPTURE(n);
+        const std::vector<std::size_t> part = shardPairs(list, n);
+        REQUIRE(part.size() == list.size());
+        CHECK(part == shardPairs(list, n));
+        std::vector<std::size_t> count(n, 0);
+        for (std::size_t k : part) {
+            REQUIRE(k < n);
+            ++count[k];
+        }
+        if (n == 1) CHECK(count[0] == list.size());
+    }
+    // Two parts: the star fills one, the two groups share the other, each whole.
+    const std::vector<std::size_t> two = shardPairs(list, 2);
+    for (std::size_t i = 1; i < 7; ++i) CHECK(two[i] == two[0]);
+    for (std::size_t i = 7; i < 15; ++i) CHECK(two[i] != two[0]);
+    // Three: the groups whole in a part each, the star's pairs spread to even the loads.
+    const std::vector<std::size_t> three = shardPairs(list, 3);
+    for (std::size_t i = 8; i < 11; ++i) CHECK(three[i] == three[7]);
+    for (std::size_t i = 12; i < 15; ++i) CHECK(three[i] == three[11]);
+    CHECK(three[7] != three[11]);
+    // A star alone (kidNN -> kid00): parts of 4, 4, 4 and 3 pairs.
+    std::vector<BatchPair> star(list.begin(), list.begin() + 7);
+    for (int i = 8; i <= 15; ++i) star.push_back(pair("kid" + std::to_string(i), "kid00"));
+    std::vector<std::size_t> sizes(4, 0);
+    for (std::size_t k : shardPairs(star, 4)) ++sizes[k];
+    std::sort(sizes.begin(), sizes.end());
+    CHECK(sizes == std::vector<std::size_t>{3, 4, 4, 4});
+}
+
+TEST_CASE("the shard from --shard, from a Slurm array task or from a Kubernetes index, and its errors") {
+    std::map<std::string, std::string> env;
+    const auto from = [&](const char* name) -> const char* {
+        const auto it = env.find(name);
+        return it == env.end() ? nullptr : it->second.c_str();
+    };
+    Shard s = findShard("", 0, from);
+    CHECK(s.count == 1);
+    CHECK(s.source.empty());
+    s = findShard("2/5", 0, from);
+    CHECK((s.index == 2 && s.count == 5 && s.source == "--shard"));
+    for (const char* bad : {"5/5", "1", "a/3", "1/0", "-1/3", "1/3x"}) {
+        CAPTURE(bad);
+        CHECK_THROWS_AS(findShard(bad, 0, from), InputError);
+    }
+    CHECK_THROWS_AS(findShard("1/3", 4, from), InputError);
+    CHECK_THROWS_AS(findShard("", 3, from), InputError); // a count with no index anywhere
+    // sbatch --array=1-3 (tasks 1, 2, 3): the index from the array's range.
+    env = {{"SLURM_ARRAY_TASK_ID", "2"}, {"SLURM_ARRAY_TASK_MIN", "1"}, {"SLURM_ARRAY_TASK_COUNT", "3"}};
+    s = findShard("", 0, from);
+    CHECK((s.index == 1 && s.count == 3));
+    CHECK(s.source.find("SLURM_ARRAY_TASK_ID") == 0);
+    // With --shards N the task id is the index: one task resubmitted alone (--array=4) keeps its part.
+    env = {{"SLURM_ARRAY_TASK_ID", "4"}, {"SLURM_ARRAY_TASK_MIN", "4"}, {"SLURM_ARRAY_TASK_COUNT", "1"}};
+    s = findShard("", 6, from);
+    CHECK((s.index == 4 && s.count == 6 && s.source == "SLURM_ARRAY_TASK_ID"));
+    CHECK_THROWS_AS(findShard("", 4, from), InputError);
+    // --array=0-8:2 (0, 2, 4, 6, 8).
+    env = {{"SLURM_ARRAY_TASK_ID", "6"}, {"SLURM_ARRAY_TASK_MIN", "0"}, {"SLURM_ARRAY_TASK_STEP", "2"},
+           {"SLURM_ARRAY_TASK_COUNT", "5"}};
+    CHECK(findShard("", 0, from).index == 3);
+    // --shard wins over the environment.
+    CHECK(findShard("0/2", 0, from).source == "--shard");
+    env = {{"JOB_COMPLETION_INDEX", "3"}};
+    CHECK_THROWS_AS(findShard("", 0, from), InputError); // Kubernetes does not give the count
+    s = findShard("", 4, from);
+    CHECK((s.index == 3 && s.count == 4 && s.source == "JOB_COMPLETION_INDEX"));
+}
+
+TEST_CASE("a batch run in shards and merged gives the one-process summary and maps; missing pairs are listed") {
+    testutil::TempDir dir;
+    const auto pairs = readPairs(writeList(dir));
+    const std::string whole = dir / "whole", parts = dir / "parts";
+    const auto options = [](const std::string& out, int jobs) { // refined, on small copies
+        BatchOptions o = smallBatch(out, jobs);
+        o.method.refine.method = RefineMethod::Shells;
+        o.method.refine.max_vertices = 1500;
+        o.method.refine.hypothesis_vertices = 500;
+        return o;
+    };
+    const BatchSummary one = runBatch(pairs, options(whole, 2));
+    std::size_t ran = 0, solved = 0;
+    for (std::size_t i = 0; i < 2; ++i) {
+        BatchOptions o = options(parts, 1);
+        o.shard_index = i, o.shard_count = 2, o.shard_source = "--shard";
+        const BatchSummary s = runBatch(pairs, o);
+        ran += s.pairs.size();
+        solved += s.fields_computed;
+        CHECK(fs::exists(parts + "/summary.shard-" + std::to_string(i) + "-of-2.json"));
+    }
+    CHECK(ran == 3);
+    CHECK(solved == 4 + 0); // one cache folder: each field solved by one shard only
+    CHECK_FALSE(fs::exists(parts + "/summary.tsv"));
+    const BatchSummary merged = mergeBatch(pairs, options(parts, 1));
+    REQUIRE(merged.pairs.size() == 3);
+    CHECK(merged.missing == 0);
+    CHECK(merged.fields_computed == 4);
+    for (std::size_t i = 0; i < 3; ++i) {
+        CAPTURE(pairs[i].name);
+        CHECK(merged.pairs[i].status == one.pairs[i].status);
+        CHECK(merged.pairs[i].side == one.pairs[i].side);
+        CHECK(merged.pairs[i].d_iso == one.pairs[i].d_iso);
+        CHECK(merged.pairs[i].mean_error == one.pairs[i].mean_error);
+        CHECK(merged.pairs[i].refine_start == one.pairs[i].refine_start);
+        if (one.pairs[i].status == "ok") CHECK_FALSE(one.pairs[i].refine_start.empty());
+        CHECK(testutil::readFile(parts + "/" + pairs[i].name + ".txt") ==
+              testutil::readFile(whole + "/" + pairs[i].name + ".txt"));
+    }
+    // The summaries agree but for the timing, field-count and resumed columns.
+    const auto columns = [](const std::string& tsv) {
+        std::istringstream in(tsv);
+        std::string out, line;
+        while (std::getline(in, line)) {
+            std::istringstream row(line);
+            std::string cell;
+            for (int c = 0; std::getline(row, cell, '\t'); ++c)
+                if (c < 11 || c > 14) out += cell + "\t";
+            out += "\n";
+        }
+        return out;
+    };
+    CHECK(columns(testutil::readFile(parts + "/summary.tsv")) == columns(testutil::readFile(whole + "/summary.tsv")));
+    // A record lost: the merge names the pair as missing.
+    fs::remove(parts + "/back.json");
+    const BatchSummary gap = mergeBatch(pairs, options(parts, 1));
+    CHECK(gap.missing == 1);
+    CHECK(gap.pairs[1].status == "missing");
+    CHECK(gap.pairs[1].message.find("back.json: not written") != std::string::npos);
+    CHECK(testutil::readFile(parts + "/summary.json").find("\"missing\": 1") != std::string::npos);
+    CHECK_THROWS_AS(mergeBatch(pairs, options(dir / "nowhere", 1)), InputError);
 }

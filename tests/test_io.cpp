@@ -6,10 +6,13 @@
 
 #include <doctest/doctest.h>
 
+#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstring>
 #include <algorithm>
+#include <vector>
+#include <fcntl.h>
 
 using namespace topomatch;
 using testutil::TempDir;
@@ -359,4 +362,102 @@ TEST_CASE("a mesh's digest survives writing in every format and changes with one
     Mesh moved = m;
     moved.vertices[3].x() += 1e-3;
     CHECK(meshDigest(moved) != d);
+}
+
+TEST_CASE("produceOnce: of four processes started at once, one produces and the others read its product") {
+    TempDir dir;
+    const std::string lock = dir / "work.lock", product = dir / "product.txt", log = dir / "producers.txt";
+    std::vector<pid_t> children;
+    for (int i = 0; i < 4; ++i) {
+        const pid_t pid = ::fork();
+        REQUIRE(pid >= 0);
+        if (pid == 0) {
+            int code = 3;
+            try {
+                const bool made = produceOnce(
+                    lock, [&] { return std::filesystem::exists(product); },
+                    [&] {
+                        const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+                        const ssize_t n = ::write(fd, "x", 1);
+                        ::close(fd);
+                        (void)n;
+                        ::usleep(300000); // long enough for the others to find the lock
+                        writeTextFile(product, std::string(100000, 'p'));
+                    },
+                    30.0);
+                code = testutil::readFile(product) == std::string(100000, 'p') ? (made ? 0 : 1) : 4;
+            } catch (...) {
+            }
+            ::_exit(code);
+        }
+        children.push_back(pid);
+    }
+    int produced = 0, read = 0;
+    for (pid_t pid : children) {
+        int status = 0;
+        ::waitpid(pid, &status, 0);
+        REQUIRE(WIFEXITED(status));
+        produced += WEXITSTATUS(status) == 0;
+        read += WEXITSTATUS(status) == 1;
+    }
+    CHECK(produced == 1);
+    CHECK(read == 3);
+    CHECK(testutil::readFile(log) == "x");
+    CHECK_FALSE(std::filesystem::exists(lock));
+}
+
+TEST_CASE("produceOnce: stale locks are taken over, a failed producer leaves none, a signal removes it") {
+    TempDir dir;
+    const std::string lock = dir / "work.lock", product = dir / "product.txt";
+    const auto have = [&] { return std::filesystem::exists(product); };
+    int runs = 0;
+    const auto make = [&] {
+        ++runs;
+        writeTextFile(product, "done\n");
+    };
+    // Left by a process of this host that has ended: taken over at once (no waiting for the time).
+    const pid_t gone = ::fork();
+    REQUIRE(gone >= 0);
+    if (gone == 0) ::_exit(0);
+    ::waitpid(gone, nullptr, 0);
+    std::ofstream(lock) << hostName() << ' ' << gone << '\n';
+    const auto start = std::chrono::steady_clock::now();
+    CHECK(produceOnce(lock, have, make, 1000.0));
+    CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() < 5.0);
+    CHECK(runs == 1);
+    CHECK_FALSE(std::filesystem::exists(lock));
+    // The product is there: nothing runs, whatever the lock.
+    CHECK_FALSE(produceOnce(lock, have, make));
+    CHECK(runs == 1);
+
+    // Held by a process of another host whose lock's time stays still: taken over after the wait.
+    std::filesystem::remove(product);
+    std::ofstream(lock) << "some-other-host 12345\n";
+    const auto waited = std::chrono::steady_clock::now();
+    CHECK(produceOnce(lock, have, make, 0.5));
+    CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - waited).count() >= 0.5);
+    CHECK(runs == 2);
+
+    // A producer that throws removes its lock; the next call produces.
+    std::filesystem::remove(product);
+    CHECK_THROWS_AS(produceOnce(lock, have, [] { throw std::runtime_error("solve failed"); }), std::runtime_error);
+    CHECK_FALSE(std::filesystem::exists(lock));
+    CHECK(produceOnce(lock, have, make));
+    CHECK(runs == 3);
+
+    // SIGTERM while producing (scancel): the lock goes with the temporaries.
+    std::filesystem::remove(product);
+    const pid_t pid = ::fork();
+    REQUIRE(pid >= 0);
+    if (pid == 0) {
+        removeTemporariesOnSignal();
+        produceOnce(lock, have, [] { std::raise(SIGTERM); });
+        ::_exit(0); // not reached
+    }
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    CHECK(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 143);
+    CHECK_FALSE(std::filesystem::exists(lock));
+    CHECK_FALSE(have());
 }

@@ -41,6 +41,8 @@ printf '0\n5\n' > in/l2.txt
 printf '0\n5\n99999\n' > in/lbig.txt
 printf '0\nfive\n9\n' > in/lword.txt
 
+printf 'ring.off ball.off\nball.off ring.off\n' > in/pairs.tsv
+
 failed=0
 # row EXPECTED_EXIT EXPECTED_FILES_LEFT DESCRIPTION ARGS...: out/ is emptied first; the inputs in
 # in/ must come out unchanged.
@@ -118,6 +120,15 @@ row 2 0 "match: -o onto a landmark file" match in/ring.off in/ring2.off -o in/l3
 row 2 0 "match: a sheet as target" match in/ring.off in/flat.off -o out/m.txt
 row 2 0 "batch: bad pairs file" batch in/t.xyz --out-dir out
 row 2 0 "batch: --out-dir is a file" batch in/t.xyz --out-dir in/ball.off
+row 2 0 "batch: --shard not I/N" batch in/pairs.tsv --out-dir out --shard 3
+row 2 0 "batch: --shard index not below the count" batch in/pairs.tsv --out-dir out --shard 2/2
+row 2 0 "batch: --shard and --shards disagree" batch in/pairs.tsv --out-dir out --shard 0/2 --shards 3
+row 2 0 "batch: --shards with no index anywhere" batch in/pairs.tsv --out-dir out --shards 3
+SLURM_ARRAY_TASK_ID=x row 2 0 "batch: SLURM_ARRAY_TASK_ID not a number" batch in/pairs.tsv --out-dir out --shards 3
+SLURM_ARRAY_TASK_ID=5 row 2 0 "batch: SLURM_ARRAY_TASK_ID above --shards" batch in/pairs.tsv --out-dir out --shards 3
+JOB_COMPLETION_INDEX=1 row 2 0 "batch: JOB_COMPLETION_INDEX without --shards" batch in/pairs.tsv --out-dir out
+row 2 0 "batch: --merge with --shard" batch in/pairs.tsv --out-dir out --merge --shard 0/2
+row 2 0 "batch: --merge into a folder that does not exist" batch in/pairs.tsv --out-dir out/none --merge
 row 2 0 "eval: map index out of range" eval --source "$data/torus.off" --target "$data/torus.off" --map in/idx.off --gt identity
 row 2 0 "eval: missing map" eval --source in/ball.off --target in/ring.off --map in/nosuch.txt --gt identity
 row 2 0 "eval: source and target swapped" eval --source in/ring2.off --target in/ring.off --map in/rings.txt --gt identity

@@ -18,6 +18,13 @@
 // their error and the others go on. Deterministic: each pair's result does not depend on the
 // others or on the thread count.
 //
+// On many machines (a Slurm job array, Kubernetes Indexed Jobs): each process runs one shard,
+// part I of N (shardPairs(): deterministic from the list alone), writes its pairs' files into
+// the shared `out_dir` and summary.shard-I-of-N.tsv/.json, and shares the field cache folder
+// (fields are claimed with lock files, written by rename: method.h, io.h produceOnce). Then
+// mergeBatch() reads every pair's record and writes summary.tsv/.json, listing pairs that are
+// missing; shardFromEnvironment() finds I and N in the array task's environment.
+//
 //   auto pairs = topomatch::readPairs("pairs.tsv");
 //   topomatch::BatchOptions o; o.out_dir = "out"; o.cache_dir = "out/cache"; o.jobs = 2;
 //   topomatch::BatchSummary s = topomatch::runBatch(pairs, o);
@@ -66,18 +73,53 @@ struct BatchOptions {
     int jobs = 1;                 ///< pairs at once; each gets method.max_memory / jobs
     bool pictures = false;        ///< NAME/ with the files of writePictures()
     std::size_t eval_vertices = 0; ///< score at most this many vertices per pair (0: all; evaluate.h)
+    std::size_t shard_index = 0;  ///< run only the pairs of part shard_index of shard_count
+    std::size_t shard_count = 1;  ///< 1: the whole list
+    std::string shard_source;     ///< where the shard came from ("--shard", "SLURM_ARRAY_TASK_ID", ...), for reports
     /// After each pair (done so far, total), from worker threads one at a time.
     std::function<void(const PairRecord&, std::size_t done, std::size_t total)> on_pair;
 };
 
 struct BatchSummary {
-    std::vector<PairRecord> pairs;     ///< in the order of the list
+    std::vector<PairRecord> pairs;     ///< in the order of the list (a shard: its own pairs only)
     std::size_t fields_computed = 0;   ///< fields solved by this run
     std::size_t fields_reused = 0;     ///< field requests answered from memory or the cache dir
     std::size_t resumed = 0, failed = 0, no_levels = 0;
-    double seconds = 0;
+    std::size_t missing = 0;           ///< mergeBatch: pairs with no record (status "missing")
+    std::size_t shard_index = 0, shard_count = 1;
+    std::string shard_source;
+    double seconds = 0;                ///< wall time; mergeBatch: the pairs' seconds summed
 };
 
+/// Runs the pairs of options' shard (all of them when shard_count is 1); writes summary.tsv and
+/// summary.json, or for a shard summary.shard-I-of-N.tsv/.json.
 BatchSummary runBatch(const std::vector<BatchPair>& pairs, const BatchOptions& options);
+
+/// The summary of a batch run in shards: every pair's record in `out_dir` (made under the same
+/// options and inputs) read back, pairs without one listed as "missing"; writes summary.tsv and
+/// summary.json, which equal a one-process run's except for the timing, field-count and
+/// resumed columns. Runs nothing.
+BatchSummary mergeBatch(const std::vector<BatchPair>& pairs, const BatchOptions& options);
+
+/// The shard of each pair, in [0, count), from the list alone (the same list and count always
+/// give the same parts). Pairs are grouped by shared shapes (connected through their meshes);
+/// a part's expected load is 1 per pair plus 0.25 per shape whose fields it solves. Groups that
+/// fit in one part's share of the total go whole, largest first, to the least loaded part (a
+/// shape's fields then are solved on one node); larger groups (every kid matched to kid00) go
+/// pair by pair, in list order, to the part whose load grows least, ties to the lower part.
+/// Loads end within the largest whole group's cost, or one pair's (1.5), of each other.
+std::vector<std::size_t> shardPairs(const std::vector<BatchPair>& pairs, std::size_t count);
+
+struct Shard {
+    std::size_t index = 0, count = 1;
+    std::string source; ///< "" when no shard is set (the whole list)
+};
+
+/// The shard from `--shard I/N` text (`spec`, may be empty), a count of shards (`count`, 0 if
+/// not given) and the environment: SLURM_ARRAY_TASK_ID (with `count`, the task id is the index;
+/// without, the index and count come from SLURM_ARRAY_TASK_MIN/_STEP/_COUNT), or
+/// JOB_COMPLETION_INDEX (Kubernetes Indexed Jobs; needs `count`). InputError for bad values.
+Shard findShard(const std::string& spec, std::size_t count,
+                const std::function<const char*(const char*)>& environment);
 
 } // namespace topomatch

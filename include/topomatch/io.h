@@ -77,6 +77,23 @@ bool needsDoublePrecision(const Mesh& mesh);
 /// temporary is renamed to `path`, on any exception it is removed and the exception rethrown.
 void writeAtomically(const std::string& path, const std::function<void(const std::string& tmp)>& fill);
 
+/// Makes `produce` run in at most one of the processes that share a folder, on one machine or
+/// on many over a network file system (NFS included): a lock file created with O_EXCL claims the
+/// work. `have()` says whether the product is there (complete: products are written with
+/// writeAtomically, so they appear whole). The claimer re-checks `have()`, runs `produce()` and
+/// removes the lock (also on SIGINT/SIGTERM); while it works a thread refreshes the lock's time
+/// every few seconds. The others poll until `have()` is true, or the lock is gone (the claimer
+/// failed: they try to claim it themselves), or the lock is stale: its holder is a dead process
+/// of this host, or its time has not moved for `stale_seconds` (a killed or cut-off node). The
+/// lock only saves work: if two processes ever produce at once they write identical products
+/// under their own temporary names and the last rename wins, so nothing is ever half-read.
+/// Returns true when this call ran `produce`. Exceptions from `produce` propagate (lock removed).
+bool produceOnce(const std::string& lock, const std::function<bool()>& have, const std::function<void()>& produce,
+                 double stale_seconds = 120.0);
+
+/// The name of this machine (gethostname), for names that must differ between hosts.
+std::string hostName();
+
 /// Makes SIGINT and SIGTERM remove the temporary files of writes in progress before the
 /// process exits (code 130 / 143): an interrupted run leaves no partial output behind, and
 /// says so on stderr in one line ("PROGRAM: interrupted; no partial output was left").

@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -68,8 +69,10 @@ struct BatchArgs {
     std::string pairs;
     MatchArgs method; ///< outDir: the batch's directory; cache: its field cache
     int jobs = 1;
-    bool pictures = false;
+    bool pictures = false, merge = false, list = false;
     std::size_t evalVertices = 0;
+    std::string shard;        ///< --shard I/N
+    std::size_t shards = 0;   ///< --shards N (the index from the array task's environment)
 };
 
 struct EvalArgs {
@@ -119,6 +122,13 @@ void addPictureFiles(std::vector<std::string>& outputs, const std::string& dir) 
     if (dir.empty()) return;
     const std::vector<std::string> files = pictureFiles(dir);
     outputs.insert(outputs.end(), files.begin(), files.end());
+}
+
+std::string readTextFile(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream text;
+    text << in.rdbuf();
+    return text.str();
 }
 
 /// Appends the keys of `part` to `j`, in order.
@@ -283,8 +293,17 @@ int runBatch(const BatchArgs& a, const Common& c) {
     checkOutputs({c.json}, {a.pairs});
     BatchOptions o;
     o.pairs_file = a.pairs;
+    if (a.merge) {
+        if (!a.shard.empty() || a.shards > 0) throw InputError("--merge takes the whole list: no --shard or --shards");
+    } else {
+        const Shard shard = findShard(a.shard, a.shards, [](const char* name) { return std::getenv(name); });
+        o.shard_index = shard.index, o.shard_count = shard.count, o.shard_source = shard.source;
+    }
+    const std::string base = o.shard_count > 1 ? "summary.shard-" + std::to_string(o.shard_index) + "-of-" +
+                                                     std::to_string(o.shard_count)
+                                               : std::string("summary");
     // --json gets a copy of the summary, unless it names the summary itself.
-    const std::string summary = (fs::path(a.method.outDir) / "summary.json").string();
+    const std::string summary = (fs::path(a.method.outDir) / (base + ".json")).string();
     const bool copy = !c.json.empty() && fs::weakly_canonical(fs::absolute(c.json)) != fs::weakly_canonical(fs::absolute(summary));
     if (copy) o.extra_outputs = {c.json};
     o.method = methodOptions(a.method);
@@ -294,7 +313,34 @@ int runBatch(const BatchArgs& a, const Common& c) {
     o.pictures = a.pictures;
     o.eval_vertices = a.evalVertices;
     Progress p(c.quiet);
-    p.message("batch: " + std::to_string(pairs.size()) + " pairs, " + std::to_string(a.jobs) + " at a time");
+    if (a.merge) {
+        const BatchSummary s = mergeBatch(pairs, o);
+        if (copy) writeTextFile(c.json, readTextFile(summary));
+        if (!c.quiet)
+            std::printf("%s: %zu pairs merged (%zu missing, %zu without comparable levels, %zu failed); fields "
+                        "solved %zu\n",
+                        (fs::path(o.out_dir) / "summary.tsv").string().c_str(), s.pairs.size(), s.missing,
+                        s.no_levels, s.failed, s.fields_computed);
+        for (const auto& r : s.pairs)
+            if (r.status == "error" || r.status == "missing")
+                std::fprintf(stderr, "topomatch: %s: %s: %s\n", r.name.c_str(), r.status.c_str(), r.message.c_str());
+        return s.failed + s.no_levels + s.missing > 0 ? 1 : 0;
+    }
+    std::size_t mine = pairs.size();
+    const std::vector<std::size_t> part = shardPairs(pairs, o.shard_count);
+    if (a.list) { // the names of this run's pairs, one per line; nothing is run or written
+        for (std::size_t i = 0; i < pairs.size(); ++i)
+            if (part[i] == o.shard_index) std::printf("%s\n", pairs[i].name.c_str());
+        return 0;
+    }
+    if (o.shard_count > 1) {
+        mine = std::size_t(std::count(part.begin(), part.end(), o.shard_index));
+        p.message("batch: shard " + std::to_string(o.shard_index) + " of " + std::to_string(o.shard_count) +
+                  " (from " + o.shard_source + "): " + std::to_string(mine) + " of " + std::to_string(pairs.size()) +
+                  " pairs, " + std::to_string(a.jobs) + " at a time");
+    } else {
+        p.message("batch: " + std::to_string(pairs.size()) + " pairs, " + std::to_string(a.jobs) + " at a time");
+    }
     o.on_pair = [&](const PairRecord& r, std::size_t done, std::size_t total) {
         char line[300];
         if (r.status == "ok")
@@ -307,16 +353,11 @@ int runBatch(const BatchArgs& a, const Common& c) {
         p.message(line);
     };
     const BatchSummary s = runBatch(pairs, o);
-    if (copy) { // the summary again, where asked
-        std::ifstream in(fs::path(o.out_dir) / "summary.json");
-        std::ostringstream text;
-        text << in.rdbuf();
-        writeTextFile(c.json, text.str());
-    }
+    if (copy) writeTextFile(c.json, readTextFile(summary)); // the summary again, where asked
     if (!c.quiet)
         std::printf("%s: %zu pairs (%zu resumed, %zu without comparable levels, %zu failed); fields solved %zu, "
                     "reused %zu; %.1f s\n",
-                    (fs::path(o.out_dir) / "summary.tsv").string().c_str(), s.pairs.size(), s.resumed, s.no_levels,
+                    (fs::path(o.out_dir) / (base + ".tsv")).string().c_str(), s.pairs.size(), s.resumed, s.no_levels,
                     s.failed, s.fields_computed, s.fields_reused, s.seconds);
     for (const auto& r : s.pairs)
         if (r.status == "error") std::fprintf(stderr, "topomatch: %s: %s\n", r.name.c_str(), r.message.c_str());
@@ -566,6 +607,16 @@ int main(int argc, char** argv) {
     batch->add_option("-j,--jobs", ba.jobs, "pairs matched at once (default 1)")->check(CLI::Range(1, 256));
     batch->add_option("--cache", ba.method.cache, "field cache directory (default: OUT_DIR/cache)");
     batch->add_flag("--pictures", ba.pictures, "also write each pair's pictures into OUT_DIR/NAME/");
+    batch->add_option("--shard", ba.shard,
+                      "run only part I of N of the list (I from 0; deterministic parts); default: from "
+                      "SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX when set");
+    batch->add_option("--shards", ba.shards,
+                      "the number of parts, the index taken from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX")
+        ->check(CLI::Range(std::size_t(1), std::size_t(1000000)));
+    batch->add_flag("--merge", ba.merge,
+                    "run nothing: write summary.tsv/json from the pairs' records in OUT_DIR (after a sharded run); "
+                    "exit 1 if any pair is missing or failed");
+    batch->add_flag("--list", ba.list, "print the names of the pairs this run (or this shard) would match, and stop");
     batch->add_option("--eval-vertices", ba.evalVertices,
                       "score at most this many vertices of each pair with TRUTH, evenly by index (default: all)");
     addMethodOptions(batch, ba.method);
