@@ -56,6 +56,8 @@ target_include_directories(topomatch PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(topomatch PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen
                       PRIVATE OpenMeshCore Spectra::Spectra nanoflann::nanoflann nlohmann_json::nlohmann_json)
 target_compile_options(topomatch PRIVATE ${TM_WARNINGS})
+# Position-independent: the Python module links it into a shared object.
+set_target_properties(topomatch PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_executable(topomatch_cli src/cli/main.cpp src/cli/report.cpp)
 set_target_properties(topomatch_cli PROPERTIES OUTPUT_NAME topomatch)
@@ -75,6 +77,40 @@ target_link_libraries(refine_dev PRIVATE topomatch)
 add_executable(diagnose_anchors tools/diagnose_anchors.cpp)
 target_link_libraries(diagnose_anchors PRIVATE topomatch)
 target_compile_options(diagnose_anchors PRIVATE ${TM_WARNINGS})
+
+# The Python module (pybind11; Debian's pybind11-dev, python3-dev, python3-numpy): the package
+# topomatch in build/python (PYTHONPATH=build/python), installed into the prefix's
+# lib/python3.X/dist-packages. Debian's own python3 is preferred: one that comes first on PATH
+# may lack numpy. AUTO: built when pybind11 and Python are found.
+set(TOPOMATCH_PYTHON AUTO CACHE STRING "Build the Python module: ON, OFF or AUTO")
+if(NOT TOPOMATCH_PYTHON STREQUAL "OFF")
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  set(PYBIND11_FINDPYTHON ON)
+  if(TOPOMATCH_PYTHON STREQUAL "ON")
+    find_package(pybind11 CONFIG REQUIRED)
+  else()
+    find_package(pybind11 CONFIG QUIET)
+  endif()
+endif()
+if(pybind11_FOUND AND NOT TOPOMATCH_PYTHON STREQUAL "OFF")
+  pybind11_add_module(_topomatch MODULE python/module.cpp src/cli/report.cpp)
+  target_link_libraries(_topomatch PRIVATE topomatch nlohmann_json::nlohmann_json)
+  target_compile_options(_topomatch PRIVATE ${TM_WARNINGS})
+  set(TM_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/topomatch)
+  set_target_properties(_topomatch PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${TM_PYTHON_DIR})
+  add_custom_command(TARGET _topomatch POST_BUILD
+    COMMAND ${CMAKE_COMMAND} -E copy_if_different ${PROJECT_SOURCE_DIR}/python/topomatch/__init__.py
+            ${TM_PYTHON_DIR}/__init__.py)
+  execute_process(COMMAND ${Python_EXECUTABLE} -c
+    "import sys; print('lib/python%d.%d/' % sys.version_info[:2] + ('dist-packages' if any(p.endswith('dist-packages') for p in sys.path) else 'site-packages'))"
+    OUTPUT_VARIABLE TM_PYTHON_SITE OUTPUT_STRIP_TRAILING_WHITESPACE)
+  set(TOPOMATCH_PYTHON_INSTALL_DIR ${TM_PYTHON_SITE} CACHE STRING "Where the Python package goes, under the prefix")
+  install(TARGETS _topomatch LIBRARY DESTINATION ${TOPOMATCH_PYTHON_INSTALL_DIR}/topomatch)
+  install(FILES python/topomatch/__init__.py DESTINATION ${TOPOMATCH_PYTHON_INSTALL_DIR}/topomatch)
+  message(STATUS "topomatch: the Python module for ${Python_EXECUTABLE}, installed into PREFIX/${TOPOMATCH_PYTHON_INSTALL_DIR}")
+endif()
 
 if(TOPOMATCH_TESTS)
   enable_testing()

@@ -76,6 +76,7 @@ Field computeField(const Mesh& mesh, Side side, const MethodOptions& o) {
     fo.padding = o.padding;
     fo.tolerance = o.tolerance;
     fo.max_memory = o.max_memory;
+    if (o.cancel) fo.on_iteration = [&](int, double) { throwIfCancelled(o.cancel); };
     Field f = solveField(vox, fo);
     if (!(f.residual <= o.tolerance))
         throw std::runtime_error("the field solve did not reach the tolerance (residual " + std::to_string(f.residual) +
@@ -395,6 +396,7 @@ MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptio
     SweepCache& store = cache ? *cache : local;
     MethodResult r;
     const auto stage = [&](const std::string& name) {
+        throwIfCancelled(options.cancel);
         if (options.on_stage) options.on_stage(name);
     };
     MatchOptions mo = options.match;
@@ -647,9 +649,11 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
             throw InputError("a landmark vertex is out of range");
     MethodResult r = matchSeed(source, target, options, cache);
     if (!r.found || options.refine.method == RefineMethod::None) return r;
+    throwIfCancelled(options.cancel);
     if (options.on_stage) options.on_stage("refine");
     std::vector<std::pair<int, int>> anchors = options.landmarks;
     RefineOptions ro = options.refine;
+    ro.cancel = options.cancel;
     if (anchors.empty())
         for (std::size_t k = 0; k < r.source_samples.size(); ++k) anchors.emplace_back(r.source_samples[k], r.target_samples[k]);
     else
@@ -657,6 +661,8 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
     try {
         r.refinement = refineMap(source, target, anchors, ro);
     } catch (const InputError&) {
+        throw;
+    } catch (const Cancelled&) {
         throw;
     } catch (const std::exception& e) {
         // A failed eigen-solve should not cost the user the seed's map.

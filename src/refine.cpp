@@ -310,7 +310,10 @@ public:
     /// Every shell in turn, `iterations` rounds each.
     void run(Alignment& a, const std::vector<int>& shells) const {
         for (int k : shells)
-            for (int it = 0; it < o_.iterations; ++it) round(a, k, false);
+            for (int it = 0; it < o_.iterations; ++it) {
+                throwIfCancelled(o_.cancel);
+                round(a, k, false);
+            }
     }
 
 private:

@@ -36,3 +36,16 @@ add_test(NAME bad_inputs COMMAND bash ${PROJECT_SOURCE_DIR}/tools/bad_inputs.sh 
 
 # Four shards at once on one field cache (no Slurm): each field solved once, merge = one process.
 add_test(NAME concurrent_shards COMMAND bash ${PROJECT_SOURCE_DIR}/tools/test_shards.sh $<TARGET_FILE:topomatch_cli>)
+
+# The Python module's tests (pytest), when the module is built and pytest is there.
+if(TARGET _topomatch)
+  execute_process(COMMAND ${Python_EXECUTABLE} -c "import pytest, numpy" RESULT_VARIABLE TM_NO_PYTEST
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(TM_NO_PYTEST EQUAL 0)
+    add_test(NAME python COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/tests/python)
+    set_tests_properties(python PROPERTIES ENVIRONMENT
+      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;TOPOMATCH_CLI=$<TARGET_FILE:topomatch_cli>;TOPOMATCH_DATA_DIR=${PROJECT_SOURCE_DIR}/data")
+  else()
+    message(STATUS "topomatch: no pytest or numpy for ${Python_EXECUTABLE}: the Python tests are left out (apt-get install python3-pytest python3-numpy)")
+  endif()
+endif()

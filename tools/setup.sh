@@ -9,7 +9,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 PACKAGES="cmake ninja-build g++ libopenvdb-dev libboost-iostreams-dev libtbb-dev libeigen3-dev
-          libopenmesh-dev libcli11-dev doctest-dev nlohmann-json3-dev libspectra-dev libnanoflann-dev"
+          libopenmesh-dev libcli11-dev doctest-dev nlohmann-json3-dev libspectra-dev libnanoflann-dev
+          pybind11-dev python3-dev python3-numpy python3-pytest"
 
 # Runs a command as root: directly when we are root, through sudo when it is there.
 as_root() {

@@ -15,6 +15,7 @@
 #include "topomatch/mesh.h"
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <stdexcept>
@@ -28,6 +29,17 @@ namespace topomatch {
 struct InputError : std::runtime_error {
     using std::runtime_error::runtime_error;
 };
+
+/// A long call stopped because its caller asked (a `cancel` flag in the options was set):
+/// thrown at the call's next check (a stage, a solver iteration, a shell), nothing written.
+struct Cancelled : std::runtime_error {
+    Cancelled() : std::runtime_error("cancelled") {}
+};
+
+/// Throws Cancelled when `flag` is set (nullptr: never).
+inline void throwIfCancelled(const std::atomic<bool>* flag) {
+    if (flag && flag->load(std::memory_order_relaxed)) throw Cancelled();
+}
 
 /// Reads a mesh; throws InputError on anything it cannot use.
 Mesh readMesh(const std::string& path);

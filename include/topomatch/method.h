@@ -84,6 +84,9 @@ struct MethodOptions {
     /// User landmarks (source vertex, target vertex): the refinement's only start and anchors.
     std::vector<std::pair<int, int>> landmarks;
     std::function<void(const std::string&)> on_stage; ///< stage names as they begin
+    /// Set from another thread (a signal handler, a GUI): the call throws Cancelled (io.h) at
+    /// its next stage, field-solver iteration or refinement shell. nullptr: never.
+    const std::atomic<bool>* cancel = nullptr;
 };
 
 /// One shape's field on one side and the first levels of its table (a sweep stops once the

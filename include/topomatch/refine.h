@@ -34,6 +34,7 @@
 
 #include "topomatch/mesh.h"
 
+#include <atomic>
 #include <cstddef>
 #include <string>
 #include <utility>
@@ -69,6 +70,7 @@ struct RefineOptions {
     /// weight does not fade with k.
     bool landmarks = false;
     std::vector<std::string> only_starts; ///< try only the starts of these names (experiments); empty: all
+    const std::atomic<bool>* cancel = nullptr; ///< set: throw Cancelled at the next shell (io.h)
 };
 
 /// One start of the alignment, its energy at the hypothesis shell, and whether it went on.

@@ -1,0 +1,106 @@
+"""topomatch from Python: correspondences between two shapes with topological noise.
+
+Meshes are numpy arrays: V, an (n, 3) float array of vertex positions, and F, an (m, 3) int
+array of triangles (0-based vertex indices), as trimesh, igl and polyscope use them.
+
+    import topomatch
+    V1, F1 = topomatch.read_mesh("a.off")
+    V2, F2 = topomatch.read_mesh("b.off")
+    result = topomatch.match(V1, F1, V2, F2)          # the command line's defaults
+    result["dense"][v]                                # target vertex of source vertex v
+    result["report"]["side"]                          # the report of `match --json`, as a dict
+
+The options of match() are the command line's (`topomatch match --help`), with '_' for '-'
+and the same defaults. Long calls release the GIL and stop with KeyboardInterrupt on Ctrl-C
+(at their next stage, solver iteration or refinement shell). Bad input raises ValueError with
+the command line's one-line message. `progress` callbacks may be called from worker threads;
+they are called with the GIL held, one at a time, and an exception they raise stops the call
+and is raised from it.
+"""
+
+from . import _topomatch
+from ._topomatch import Field
+
+__all__ = ["read_mesh", "write_mesh", "topology", "match", "field", "read_field", "levels", "evaluate", "Field"]
+
+
+def read_mesh(path):
+    """Reads OFF, OBJ, PLY (ASCII or binary) or STL; returns (V, F) as float64 and int64 arrays."""
+    return _topomatch.read_mesh(str(path))
+
+
+def write_mesh(path, V, F, colors=None):
+    """Writes OFF, OBJ or PLY by the extension, atomically; colors: (n, 3) uint8, one per vertex."""
+    _topomatch.write_mesh(str(path), V, F, colors)
+
+
+def topology(V, F):
+    """Edges, boundary and non-manifold edges, components, closed manifold, genus (-1 if not one)."""
+    return _topomatch.topology(V, F)
+
+
+def match(V1, F1, V2, F2, *, side="auto", level_policy="same", level_choice="first", consensus_levels=8,
+          voxels=500000, outer_voxels=1000000, padding=0.1, max_memory=0.0, distance="geodesic", samples=0,
+          eigenpairs=100, vertices_per_sample=40, refine="shells", landmarks=None, cache=None, progress=None):
+    """Matches the source (V1, F1) to the target (V2, F2): the whole method, as `topomatch match`.
+
+    side: "auto", "inner" (deflate), "outer" (inflate) or "none" (the input meshes as they are).
+    level_policy: "same" or "any"; level_choice: "first" or "consensus" (consensus_levels).
+    voxels / outer_voxels / padding: the fields' sizes; max_memory: GB (0: 90% of what is free).
+    distance: "geodesic" or "biharmonic" (eigenpairs); samples: 0 for the paper's count.
+    refine: "shells" (the refinement on the input meshes) or "none" (the paper's map).
+    landmarks: a (k, 2) int array of (source vertex, target vertex), k >= 3, trusted.
+    cache: a folder where fields are kept between calls (and shared with `topomatch --cache`).
+    progress: called as progress(stage) as each stage begins.
+
+    Returns a dict: "found" (False: no comparable levels, see "suggestion"), "dense" (int64 array,
+    the target vertex of each source vertex), "sparse" ((k, 2) array of matched samples),
+    "report" (dict, the figures of `match --json`), "warnings" (list of str).
+    """
+    options = dict(side=side, level_policy=level_policy, level_choice=level_choice,
+                   consensus_levels=int(consensus_levels), voxels=int(voxels), outer_voxels=int(outer_voxels),
+                   padding=float(padding), max_memory=float(max_memory), distance=distance, samples=int(samples),
+                   eigenpairs=int(eigenpairs), vertices_per_sample=int(vertices_per_sample), refine=refine)
+    return _topomatch.match(V1, F1, V2, F2, options, landmarks, "" if cache is None else str(cache), progress)
+
+
+def field(V, F, *, side="inner", voxels=500000, voxel_size=0.0, padding=0.25, tolerance=1e-6, solver="multigrid",
+          max_memory=0.0, progress=None):
+    """The deflation (inner) or inflation (outer) field of a mesh, as `topomatch field`.
+
+    Returns a Field: .metadata (side, rho, vmax, voxel_size, unit, active_voxels), .report (the
+    figures of `field --json`), .density() and .sdf() (each an (n, 3) int array of active voxel
+    index coordinates and an (n,) float array of values; world position = index * voxel_size),
+    .write(path) (a .vdb file, as the command writes it). progress(stage, iteration, residual).
+    """
+    return _topomatch.field(V, F, side, int(voxels), float(voxel_size), float(padding), float(tolerance), solver,
+                            float(max_memory), progress)
+
+
+def read_field(path):
+    """A Field from a .vdb file written by `topomatch field` or Field.write."""
+    return _topomatch.read_field(str(path))
+
+
+def levels(field, *, step=0.01, progress=None):
+    """The level surfaces of a field, t = 0, step, ... up to 1, as `topomatch levels`.
+
+    Returns a list of dicts: t, isovalue, vertices, faces (the largest component's mesh),
+    components, manifold, genus. progress(done, total).
+    """
+    return _topomatch.levels(field, float(step), progress)
+
+
+def evaluate(V1, F1, V2, F2, dense, *, truth=None, gt=None, source_path="", target_path="", samples=0, radius=0.0,
+             max_vertices=0):
+    """Scores a dense map against ground truth, as `topomatch eval` (Princeton protocol, D_grd).
+
+    truth: an int array, the correct target vertex of each source vertex (-1: none); or gt: the
+    command's spec ("identity", "vts:A.vts,B.vts", "topkids:DIR" with source_path/target_path
+    naming kidNN files). radius: the sampling radius for D_grd / r, or samples: the match's
+    sample count to derive it from. Returns the report of `eval --json` as a dict.
+    """
+    if (truth is None) == (gt is None):
+        raise ValueError("evaluate: give either truth (an array) or gt (a spec)")
+    return _topomatch.evaluate(V1, F1, V2, F2, dense, truth, gt or "", str(source_path), str(target_path),
+                               float(radius), int(samples), int(max_vertices))

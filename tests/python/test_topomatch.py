@@ -1,0 +1,181 @@
+"""The Python module against closed forms, known genus and the command line's own maps.
+
+Run by ctest (PYTHONPATH=build/python, TOPOMATCH_CLI and TOPOMATCH_DATA_DIR set), or by hand:
+    PYTHONPATH=build/python TOPOMATCH_CLI=build/topomatch /usr/bin/python3 -m pytest tests/python
+"""
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import threading
+
+import numpy as np
+import pytest
+
+import topomatch
+
+DATA = os.environ.get("TOPOMATCH_DATA_DIR", os.path.join(os.path.dirname(__file__), "..", "..", "data"))
+CLI = os.environ.get("TOPOMATCH_CLI", "topomatch")
+SMALL = dict(voxels=60000, outer_voxels=120000, samples=60)
+
+
+def mesh(name):
+    return topomatch.read_mesh(os.path.join(DATA, name))
+
+
+def read_map(path, n):
+    out = np.full(n, -1, dtype=np.int64)
+    with open(path) as f:
+        for line in f:
+            if line.startswith("#") or not line.strip():
+                continue
+            a, b = line.split()
+            out[int(a)] = int(b)
+    return out
+
+
+def test_ball_field_matches_the_closed_form():
+    V, F = mesh("sphere.off")
+    f = topomatch.field(V, F, voxels=100000)
+    m = f.metadata
+    assert m["side"] == "inner"
+    assert m["rho"] == pytest.approx(1.0, rel=0.02)
+    assert abs(m["vmax"] - (1.0 - 1.0 / math.sinh(1.0))) < 0.004  # 0.14908
+    ijk, v = f.density()
+    assert len(v) == m["active_voxels"]
+    r = np.linalg.norm(ijk * m["voxel_size"], axis=1)  # world position = index * voxel size
+    inside = (r > 1e-9) & (r < 0.9)
+    rho = m["rho"]
+    exact = 1.0 - (1.0 / r[inside]) * np.sinh(r[inside] / rho) / np.sinh(1.0 / rho)
+    assert np.max(np.abs(v[inside] - exact) / exact) < 0.02
+    sdf_ijk, sdf = f.sdf()
+    assert sdf.min() < 0 < sdf.max()
+
+
+def test_genus_of_the_shipped_shapes_and_of_the_glued_figure_s_levels():
+    for name, genus in [("sphere.off", 0), ("torus.off", 1), ("double_torus.off", 2), ("figure_glued.off", 2),
+                        ("figure_free.off", 0)]:
+        assert topomatch.topology(*mesh(name))["genus"] == genus, name
+    f = topomatch.field(*mesh("figure_glued.off"), voxels=60000)
+    levels = topomatch.levels(f, step=0.05)
+    assert [l["t"] for l in levels][:3] == pytest.approx([0.0, 0.05, 0.1])
+    assert levels[0]["genus"] == 2
+    assert any(l["genus"] == 0 and l["manifold"] for l in levels)  # the arms come free of the hips
+    first_free = next(l for l in levels if l["genus"] == 0)
+    assert first_free["vertices"].shape[1] == 3 and first_free["faces"].max() < len(first_free["vertices"])
+
+
+def test_field_written_and_read_back(tmp_path):
+    f = topomatch.field(*mesh("torus.off"), voxels=30000)
+    f.write(tmp_path / "t.vdb")
+    g = topomatch.read_field(tmp_path / "t.vdb")
+    assert g.metadata == f.metadata
+    assert np.array_equal(g.density()[1], f.density()[1])
+    with pytest.raises(ValueError, match="must end in .vdb"):
+        f.write(tmp_path / "t.txt")
+
+
+def test_match_gives_the_command_line_s_map_byte_for_byte(tmp_path):
+    out = tmp_path / "map.txt"
+    a, b = os.path.join(DATA, "figure_glued.off"), os.path.join(DATA, "figure_free.off")
+    subprocess.run([CLI, "match", a, b, "-o", str(out), "--voxels", "60000", "--outer-voxels", "120000",
+                    "--samples", "60", "-q"], check=True)
+    V1, F1 = topomatch.read_mesh(a)
+    V2, F2 = topomatch.read_mesh(b)
+    stages = []
+    r = topomatch.match(V1, F1, V2, F2, progress=stages.append, **SMALL)
+    assert r["found"]
+    assert r["dense"].dtype == np.int64 and len(r["dense"]) == len(V1)
+    assert np.array_equal(r["dense"], read_map(out, len(V1)))
+    sparse = read_map(str(out).replace(".txt", ".sparse.txt"), len(V1))
+    assert all(sparse[s] == t for s, t in r["sparse"])
+    rep = r["report"]
+    assert rep["side"] == "inner" and rep["genus"] == 0
+    assert rep["refine"]["method"] == "shells"
+    assert "refine" in stages and stages[0] == "inner fields"
+
+
+def test_evaluate_with_an_array_or_a_spec():
+    V, F = mesh("torus.off")
+    identity = np.arange(len(V))
+    shifted = np.roll(identity, 7)
+    a = topomatch.evaluate(V, F, V, F, shifted, truth=identity, samples=40)
+    b = topomatch.evaluate(V, F, V, F, shifted, gt="identity", samples=40)
+    assert a["mean_error"] == pytest.approx(b["mean_error"]) and a["mean_error"] > 0
+    assert topomatch.evaluate(V, F, V, F, identity, gt="identity")["mean_error"] == 0.0
+
+
+def test_bad_input_raises_value_error_with_the_command_line_s_message(tmp_path):
+    bad = tmp_path / "trunc.off"
+    bad.write_text("OFF\n4 2 0\n0 0 0\n1 0 0\n")
+    cli = subprocess.run([CLI, "field", str(bad), "-o", str(tmp_path / "f.vdb")], capture_output=True, text=True)
+    assert cli.returncode == 2
+    with pytest.raises(ValueError) as e:
+        topomatch.read_mesh(bad)
+    assert cli.stderr.strip() == "topomatch: " + str(e.value)
+    V, F = mesh("torus.off")
+    with pytest.raises(ValueError, match="face 0 refers to vertex 99999"):
+        topomatch.match(V, np.full((3, 3), 99999), V, F)
+    with pytest.raises(ValueError, match="--side sideways: expected auto, inner, outer or none"):
+        topomatch.match(V, F, V, F, side="sideways")
+    with pytest.raises(ValueError, match="landmarks: at least 3"):
+        topomatch.match(V, F, V, F, landmarks=[[0, 0]])
+    with pytest.raises(ValueError, match="is outside"):
+        topomatch.field(V, F, voxels=10)
+    with pytest.raises(ValueError):
+        topomatch.write_mesh(tmp_path / "x.xyz", V, F)
+
+
+def test_callbacks_from_worker_threads_and_their_exceptions():
+    V, F = mesh("torus.off")
+    seen = set()
+
+    def progress(stage, iteration, residual):
+        seen.add(threading.get_ident())
+        if stage == "solve" and iteration >= 3:
+            raise RuntimeError("stop at iteration 3")
+
+    with pytest.raises(RuntimeError, match="stop at iteration 3"):
+        topomatch.field(V, F, voxels=40000, progress=progress)
+    assert seen
+
+
+def test_the_gil_is_released_during_a_match():
+    V1, F1 = mesh("figure_glued.off")
+    V2, F2 = mesh("figure_free.off")
+    done = threading.Event()
+    ticks = 0
+
+    def run():
+        topomatch.match(V1, F1, V2, F2, refine="none", **SMALL)
+        done.set()
+
+    t = threading.Thread(target=run)
+    t.start()
+    while not done.is_set():
+        ticks += 1
+        done.wait(0.001)
+    t.join()
+    assert ticks > 50  # the main thread ran while the match did
+
+
+def test_ctrl_c_interrupts_a_long_match():
+    script = textwrap.dedent(f"""
+        import os, signal, sys, threading
+        import topomatch
+        V1, F1 = topomatch.read_mesh({os.path.join(DATA, "figure_glued.off")!r})
+        V2, F2 = topomatch.read_mesh({os.path.join(DATA, "figure_free.off")!r})
+        def stage(name):
+            if name == "inner fields":  # the call is under way: Ctrl-C now
+                os.kill(os.getpid(), signal.SIGINT)
+        try:
+            topomatch.match(V1, F1, V2, F2, progress=stage)
+            print("finished")
+        except KeyboardInterrupt:
+            print("interrupted")
+    """)
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120,
+                       env=dict(os.environ))
+    assert p.stdout.strip() == "interrupted", p.stderr
