@@ -4,6 +4,8 @@ project(topomatch VERSION 0.1.0 LANGUAGES CXX)
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
@@ -52,7 +54,8 @@ add_library(topomatch STATIC
   src/sampling.cpp
   src/shapes.cpp
   src/progress.cpp)
-target_include_directories(topomatch PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(topomatch PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(topomatch PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen
                       PRIVATE OpenMeshCore Spectra::Spectra nanoflann::nanoflann nlohmann_json::nlohmann_json)
 target_compile_options(topomatch PRIVATE ${TM_WARNINGS})
@@ -66,7 +69,19 @@ if(TARGET CLI11::CLI11)
   target_link_libraries(topomatch_cli PRIVATE CLI11::CLI11)
 endif()
 target_compile_options(topomatch_cli PRIVATE ${TM_WARNINGS})
-install(TARGETS topomatch_cli RUNTIME DESTINATION bin)
+install(TARGETS topomatch_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# The CMake package: find_package(topomatch) in another project gives topomatch::topomatch
+# (the static library, its headers and its dependencies, found by topomatchConfig.cmake).
+install(TARGETS topomatch EXPORT topomatchTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/topomatch DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(TM_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/topomatch)
+install(EXPORT topomatchTargets NAMESPACE topomatch:: DESTINATION ${TM_CMAKE_DIR})
+configure_package_config_file(cmake/topomatchConfig.cmake.in ${CMAKE_BINARY_DIR}/topomatchConfig.cmake
+                              INSTALL_DESTINATION ${TM_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/topomatchConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/topomatchConfig.cmake ${CMAKE_BINARY_DIR}/topomatchConfigVersion.cmake
+        DESTINATION ${TM_CMAKE_DIR})
 
 add_executable(make_shapes tools/make_shapes.cpp)
 target_link_libraries(make_shapes PRIVATE topomatch)

@@ -31,14 +31,6 @@ std::size_t availableMemory() {
     return 0;
 }
 
-const char* sideName(Side side) { return side == Side::Inner ? "inner" : "outer"; }
-
-Side parseSide(const std::string& name) {
-    if (name == "inner") return Side::Inner;
-    if (name == "outer") return Side::Outer;
-    throw InputError("unknown side '" + name + "' (expected inner or outer)");
-}
-
 namespace {
 
 /// Allocator for the solver's large arrays: 2 MiB aligned and marked for transparent huge

@@ -1,6 +1,8 @@
 // Level surfaces of the field (OpenVDB volumeToMesh) and their topology.
 #include "topomatch/levels.h"
 
+#include "topomatch/field.h"
+
 #include <openvdb/tools/VolumeToMesh.h>
 #include <openvdb/tree/LeafManager.h>
 

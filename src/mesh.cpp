@@ -1,6 +1,8 @@
 // Topology of triangle meshes: edges, manifoldness, components, genus, hole capping.
 #include "topomatch/mesh.h"
 
+#include "topomatch/io.h"
+
 #include <algorithm>
 #include <cstdint>
 #include <limits>
@@ -8,6 +10,15 @@
 #include <unordered_map>
 
 namespace topomatch {
+
+const char* sideName(Side side) { return side == Side::Inner ? "inner" : "outer"; }
+
+Side parseSide(const std::string& name) {
+    if (name == "inner") return Side::Inner;
+    if (name == "outer") return Side::Outer;
+    throw InputError("unknown side '" + name + "' (expected inner or outer)");
+}
+
 namespace {
 
 struct UnionFind {

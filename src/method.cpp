@@ -1,6 +1,7 @@
 // The full method end to end (see method.h).
 #include "topomatch/method.h"
 
+#include "topomatch/field.h"
 #include "topomatch/io.h"
 #include "topomatch/sampling.h"
 #include "topomatch/transfer.h"
@@ -191,8 +192,8 @@ std::shared_ptr<SweepCache::Entry> SweepCache::prepare(const Mesh& mesh, Side si
         // Isolated: while this thread waits inside the solve's parallel loops it must not pick
         // up another pair's work (a batch), which could ask for this entry and its held lock.
         tbb::this_task_arena::isolate([&] {
-            s.field = computeField(mesh, side, options);
-            growLevels(s.field, options.step, s.levels, kLevelChunk);
+            s.field = std::make_shared<const Field>(computeField(mesh, side, options));
+            growLevels(*s.field, options.step, s.levels, kLevelChunk);
         });
     };
     if (directory_.empty()) {
@@ -205,7 +206,7 @@ std::shared_ptr<SweepCache::Entry> SweepCache::prepare(const Mesh& mesh, Side si
             if (!fs::exists(paths.vdb) || !fs::exists(paths.table)) return false;
             try {
                 if (!readLevels(paths.table, paths.parameters, s.levels)) return false;
-                tbb::this_task_arena::isolate([&] { s.field = readField(paths.vdb); });
+                tbb::this_task_arena::isolate([&] { s.field = std::make_shared<const Field>(readField(paths.vdb)); });
                 return true;
             } catch (const InputError&) {
                 return false;
@@ -213,7 +214,7 @@ std::shared_ptr<SweepCache::Entry> SweepCache::prepare(const Mesh& mesh, Side si
         };
         *solved = produceOnce((fs::path(directory_) / (key + ".lock")).string(), load, [&] {
             solve();
-            writeField(paths.vdb, s.field); // the field first: a table is only trusted beside it
+            writeField(paths.vdb, *s.field); // the field first: a table is only trusted beside it
             writeTextFile(paths.table, levelsText(paths.parameters, s.levels));
         }, cacheStaleSeconds());
     }
@@ -242,7 +243,7 @@ std::vector<LevelInfo> SweepCache::levels(const Mesh& mesh, Side side, const Met
     const auto entry = prepare(mesh, side, options, &solved);
     std::lock_guard<std::mutex> lock(entry->mutex);
     const std::size_t before = entry->sweep.levels.size();
-    tbb::this_task_arena::isolate([&] { growLevels(entry->sweep.field, options.step, entry->sweep.levels, count); });
+    tbb::this_task_arena::isolate([&] { growLevels(*entry->sweep.field, options.step, entry->sweep.levels, count); });
     if (!directory_.empty() && entry->sweep.levels.size() > before) {
         const CachePaths paths = cachePaths(directory_, sweepKey(mesh, side, options), side, options);
         writeTextFile(paths.table, levelsText(paths.parameters, entry->sweep.levels));
@@ -421,8 +422,11 @@ MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptio
         addSeconds(r.seconds, std::string(side == Side::Inner ? "inner" : "outer") + " fields", since(start));
         for (auto [s, who] : {std::pair{&a, "source "}, std::pair{&b, "target "}}) {
             ShapeSweep kept = *s;
-            kept.field.sdf.reset();
-            kept.field.density.reset();
+            // The result keeps the field's figures, not its grids.
+            auto figures = std::make_shared<Field>(*kept.field);
+            figures->sdf.reset();
+            figures->density.reset();
+            kept.field = std::move(figures);
             r.sweeps.push_back(std::move(kept));
             r.sweep_names.push_back(std::string(who) + sideName(side));
         }
@@ -489,7 +493,7 @@ MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptio
                           "--%s %zu (twice the resolution) may keep them apart",
                           k == 0 ? "source" : "target", mesh, sideName(side),
                           voxels < 0 ? "is not a closed manifold" : ("genus " + std::to_string(voxels)).c_str(),
-                          s.field.voxel_size,
+                          s.field->voxel_size,
                           voxels > mesh ? "close parts are glued at this voxel size"
                                         : "a thin part or a narrow gap is lost at this voxel size",
                           side == Side::Inner ? "voxels" : "outer-voxels", 8 * count);
@@ -584,7 +588,7 @@ MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptio
         const std::string which = picks.size() > 1 ? " (level " + std::to_string(c + 1) + " of " +
                                                          std::to_string(picks.size()) + ")"
                                                    : std::string();
-        trials[c] = matchLevel(chosen->first.field, chosen->second.field, chosen->first.levels, chosen->second.levels,
+        trials[c] = matchLevel(*chosen->first.field, *chosen->second.field, chosen->first.levels, chosen->second.levels,
                                picks[c].first, picks[c].second, surfaceOptions, stage, which);
         addSeconds(r.seconds, "extract", trials[c].extract_seconds);
         addSeconds(r.seconds, "match", trials[c].match_seconds);

@@ -1,6 +1,6 @@
 // Shapes made by the project: exact parametric meshes and meshed implicit solids.
 #include "topomatch/shapes.h"
-#include "topomatch/levels.h"
+#include "topomatch/voxelize.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>

@@ -49,3 +49,9 @@ if(TARGET _topomatch)
     message(STATUS "topomatch: no pytest or numpy for ${Python_EXECUTABLE}: the Python tests are left out (apt-get install python3-pytest python3-numpy)")
   endif()
 endif()
+
+# The installed CMake package used by another project (find_package). Not in sanitized builds:
+# the consumer is built without the sanitizers' runtime.
+if(NOT CMAKE_CXX_FLAGS MATCHES "sanitize")
+  add_test(NAME cmake_package COMMAND bash ${PROJECT_SOURCE_DIR}/tools/test_package.sh ${CMAKE_BINARY_DIR})
+endif()

@@ -1,6 +1,7 @@
 // The full method: a capsule figure with its hands glued to its hips against the same figure
 // with free arms (deflation), a ring cut open against a whole one (inflation), the field cache.
 #include "topomatch/method.h"
+#include "topomatch/field.h"
 
 #include "topomatch/io.h"
 #include "topomatch/shapes.h"
@@ -243,8 +244,8 @@ TEST_CASE("tiny, huge and far-away coordinates: the same levels and a map as goo
         REQUIRE(r.found);
         CHECK(r.levels.source_t == plain.levels.source_t);
         CHECK(r.levels.genus == plain.levels.genus);
-        CHECK(r.sweeps[0].field.voxel_size == doctest::Approx(plain.sweeps[0].field.voxel_size * f.scale).epsilon(1e-3));
-        CHECK(r.sweeps[0].field.rho == doctest::Approx(plain.sweeps[0].field.rho * f.scale).epsilon(0.02));
+        CHECK(r.sweeps[0].field->voxel_size == doctest::Approx(plain.sweeps[0].field->voxel_size * f.scale).epsilon(1e-3));
+        CHECK(r.sweeps[0].field->rho == doctest::Approx(plain.sweeps[0].field->rho * f.scale).epsilon(0.02));
         // The level surface is where the plain one is, in the moved frame.
         const auto [lo, hi] = bounds(r.source_surface);
         const auto [plo, phi] = bounds(plain.source_surface);

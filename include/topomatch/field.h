@@ -20,14 +20,8 @@
 
 namespace topomatch {
 
-enum class Side { Inner, Outer };
-
 /// Preconditioner of the conjugate-gradient solve.
 enum class Solver { Multigrid, Jacobi };
-
-const char* sideName(Side side);
-/// "inner"/"outer" → Side; throws InputError otherwise.
-Side parseSide(const std::string& name);
 
 struct FieldOptions {
     Side side = Side::Inner;

@@ -11,7 +11,6 @@
 //   for (auto& l : s.levels) if (l.manifold) std::cout << l.t << " genus " << l.genus << "\n";
 #pragma once
 
-#include "topomatch/field.h"
 #include "topomatch/mesh.h"
 
 #include <functional>
@@ -19,6 +18,8 @@
 #include <vector>
 
 namespace topomatch {
+
+struct Field; // field.h (OpenVDB grids): only referred to here, so users of levels need not include OpenVDB
 
 /// c(t) = vmax (e^{4t} - 1) / (e^4 - 1).
 double levelValue(double t, double vmax);
@@ -61,10 +62,5 @@ Mesh extractLevel(const Field& field, double t, std::size_t* components = nullpt
 
 /// Every level with its topology.
 LevelSweep sweepLevels(const Field& field, const LevelOptions& options = {});
-
-/// Surface {value = iso} of any scalar grid, with inside = value > iso, faces outward.
-/// For a level set pass its negation's convention: use `insideBelow = true`. Vertices are in
-/// world units: unit × the grid's transform (Field::unit).
-Mesh meshIsosurface(const openvdb::FloatGrid& grid, double iso, bool insideBelow = false, double unit = 1.0);
 
 } // namespace topomatch

@@ -16,6 +16,7 @@
 
 #include <array>
 #include <cstddef>
+#include <string>
 #include <vector>
 
 namespace topomatch {
@@ -24,6 +25,14 @@ struct Mesh {
     std::vector<Eigen::Vector3d> vertices;
     std::vector<std::array<int, 3>> faces;
 };
+
+/// The two sides of a closed surface: inside (the deflation field) and outside (inflation).
+enum class Side { Inner, Outer };
+
+/// "inner" or "outer".
+const char* sideName(Side side);
+/// "inner"/"outer" → Side; throws InputError (io.h) otherwise.
+Side parseSide(const std::string& name);
 
 struct Topology {
     std::size_t vertices = 0;          ///< referenced by at least one face

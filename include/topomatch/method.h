@@ -25,7 +25,6 @@
 //   if (r.found) r.dense[v];     // target vertex of source vertex v
 #pragma once
 
-#include "topomatch/field.h"
 #include "topomatch/io.h"
 #include "topomatch/levels.h"
 #include "topomatch/match.h"
@@ -41,6 +40,8 @@
 #include <vector>
 
 namespace topomatch {
+
+struct Field; // field.h
 
 enum class SideMode { Auto, Inner, Outer, None };
 
@@ -92,7 +93,9 @@ struct MethodOptions {
 /// One shape's field on one side and the first levels of its table (a sweep stops once the
 /// selection is settled: at genus 0 on the inner side, at the higher genus at t = 0 on the outer).
 struct ShapeSweep {
-    Field field;
+    /// The solved field; include field.h (OpenVDB) to look into it. This header does not, so
+    /// that users of the method need no OpenVDB headers.
+    std::shared_ptr<const Field> field;
     std::vector<LevelInfo> levels;
     bool from_cache = false;   ///< the field was read from the cache (memory or disk), not solved
     double seconds = 0.0;      ///< to solve or to read the field

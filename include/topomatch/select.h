@@ -21,8 +21,8 @@
 //   if (p.found) { /* a.levels[p.source], b.levels[p.target], genus p.genus */ }
 #pragma once
 
-#include "topomatch/field.h"
 #include "topomatch/levels.h"
+#include "topomatch/mesh.h"
 
 #include <string>
 #include <vector>

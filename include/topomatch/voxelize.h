@@ -74,4 +74,10 @@ Voxelization voxelize(const Mesh& mesh, const VoxelizeOptions& options = {});
 /// The interior voxels of a level set (sdf < 0, tiles included) as a BoolGrid of voxels.
 openvdb::BoolGrid::Ptr interiorMask(const openvdb::FloatGrid& sdf);
 
+/// Surface {value = iso} of any scalar grid, with inside = value > iso, faces outward
+/// (OpenVDB's volumeToMesh at adaptivity 0; levels.cpp). For a level set pass its negation's
+/// convention: use `insideBelow = true`. Vertices are in world units: unit × the grid's
+/// transform (Field::unit).
+Mesh meshIsosurface(const openvdb::FloatGrid& grid, double iso, bool insideBelow = false, double unit = 1.0);
+
 } // namespace topomatch

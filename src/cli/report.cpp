@@ -92,12 +92,12 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
         const ShapeSweep& s = r.sweeps[k];
         fields.push_back({{"shape", r.sweep_names[k]},
                           {"from_cache", s.from_cache},
-                          {"voxel_size", s.field.voxel_size},
-                          {"unit", s.field.unit},
-                          {"active_voxels", s.field.active_voxels},
-                          {"rho", s.field.rho},
-                          {"vmax", s.field.vmax},
-                          {"iterations", s.field.iterations},
+                          {"voxel_size", s.field->voxel_size},
+                          {"unit", s.field->unit},
+                          {"active_voxels", s.field->active_voxels},
+                          {"rho", s.field->rho},
+                          {"vmax", s.field->vmax},
+                          {"iterations", s.field->iterations},
                           {"genus_at_zero", s.levels.empty() || !s.levels[0].manifold ? Json(nullptr) : Json(s.levels[0].genus)},
                           {"seconds", s.seconds}});
     }
