@@ -115,9 +115,10 @@ if(pybind11_FOUND AND NOT TOPOMATCH_PYTHON STREQUAL "OFF")
   target_compile_options(_topomatch PRIVATE ${TM_WARNINGS})
   set(TM_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/topomatch)
   set_target_properties(_topomatch PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${TM_PYTHON_DIR})
-  add_custom_command(TARGET _topomatch POST_BUILD
-    COMMAND ${CMAKE_COMMAND} -E copy_if_different ${PROJECT_SOURCE_DIR}/python/topomatch/__init__.py
-            ${TM_PYTHON_DIR}/__init__.py)
+  add_custom_command(OUTPUT ${TM_PYTHON_DIR}/__init__.py
+    COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/python/topomatch/__init__.py ${TM_PYTHON_DIR}/__init__.py
+    DEPENDS ${PROJECT_SOURCE_DIR}/python/topomatch/__init__.py)
+  add_custom_target(topomatch_python_files ALL DEPENDS ${TM_PYTHON_DIR}/__init__.py)
   execute_process(COMMAND ${Python_EXECUTABLE} -c
     "import sys; print('lib/python%d.%d/' % sys.version_info[:2] + ('dist-packages' if any(p.endswith('dist-packages') for p in sys.path) else 'site-packages'))"
     OUTPUT_VARIABLE TM_PYTHON_SITE OUTPUT_STRIP_TRAILING_WHITESPACE)

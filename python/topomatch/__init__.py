@@ -18,10 +18,35 @@ they are called with the GIL held, one at a time, and an exception they raise st
 and is raised from it.
 """
 
+import numpy as _np
+
 from . import _topomatch
 from ._topomatch import Field
 
 __all__ = ["read_mesh", "write_mesh", "topology", "match", "field", "read_field", "levels", "evaluate", "Field"]
+
+
+def _mesh(V, F, what):
+    """(V, F) as float64 and int64 arrays; ValueError for what cannot be a mesh (no silent casts)."""
+    if _np.iscomplexobj(V):
+        raise ValueError(f"{what}: vertices must be real numbers, not complex")
+    try:
+        V = _np.asarray(V, dtype=_np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}: vertices must be an (n, 3) array of numbers") from None
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise ValueError(f"{what}: vertices must be an (n, 3) array, not of shape {V.shape}")
+    F = _np.asarray(F)
+    if F.size > 0 and F.dtype.kind not in "iu":
+        raise ValueError(f"{what}: faces must be an (m, 3) array of integer vertex indices, not {F.dtype}")
+    return V, F.astype(_np.int64, copy=False) if F.size > 0 else _np.zeros((0, 3), _np.int64)
+
+
+def _indices(x, what):
+    x = _np.asarray(x)
+    if x.size > 0 and x.dtype.kind not in "iu":
+        raise ValueError(f"{what}: must be integer vertex indices, not {x.dtype}")
+    return x.astype(_np.int64, copy=False)
 
 
 def read_mesh(path):
@@ -31,12 +56,13 @@ def read_mesh(path):
 
 def write_mesh(path, V, F, colors=None):
     """Writes OFF, OBJ or PLY by the extension, atomically; colors: (n, 3) uint8, one per vertex."""
+    V, F = _mesh(V, F, str(path))
     _topomatch.write_mesh(str(path), V, F, colors)
 
 
 def topology(V, F):
     """Edges, boundary and non-manifold edges, components, closed manifold, genus (-1 if not one)."""
-    return _topomatch.topology(V, F)
+    return _topomatch.topology(*_mesh(V, F, "mesh"))
 
 
 def match(V1, F1, V2, F2, *, side="auto", level_policy="same", level_choice="first", consensus_levels=8,
@@ -57,6 +83,10 @@ def match(V1, F1, V2, F2, *, side="auto", level_policy="same", level_choice="fir
     the target vertex of each source vertex), "sparse" ((k, 2) array of matched samples),
     "report" (dict, the figures of `match --json`), "warnings" (list of str).
     """
+    V1, F1 = _mesh(V1, F1, "source")
+    V2, F2 = _mesh(V2, F2, "target")
+    if landmarks is not None:
+        landmarks = _indices(landmarks, "landmarks")
     options = dict(side=side, level_policy=level_policy, level_choice=level_choice,
                    consensus_levels=int(consensus_levels), voxels=int(voxels), outer_voxels=int(outer_voxels),
                    padding=float(padding), max_memory=float(max_memory), distance=distance, samples=int(samples),
@@ -73,6 +103,7 @@ def field(V, F, *, side="inner", voxels=500000, voxel_size=0.0, padding=0.25, to
     index coordinates and an (n,) float array of values; world position = index * voxel_size),
     .write(path) (a .vdb file, as the command writes it). progress(stage, iteration, residual).
     """
+    V, F = _mesh(V, F, "mesh")
     return _topomatch.field(V, F, side, int(voxels), float(voxel_size), float(padding), float(tolerance), solver,
                             float(max_memory), progress)
 
@@ -102,5 +133,10 @@ def evaluate(V1, F1, V2, F2, dense, *, truth=None, gt=None, source_path="", targ
     """
     if (truth is None) == (gt is None):
         raise ValueError("evaluate: give either truth (an array) or gt (a spec)")
+    V1, F1 = _mesh(V1, F1, "source")
+    V2, F2 = _mesh(V2, F2, "target")
+    dense = _indices(dense, "map")
+    if truth is not None:
+        truth = _indices(truth, "truth")
     return _topomatch.evaluate(V1, F1, V2, F2, dense, truth, gt or "", str(source_path), str(target_path),
                                float(radius), int(samples), int(max_vertices))

@@ -128,6 +128,25 @@ def test_bad_input_raises_value_error_with_the_command_line_s_message(tmp_path):
         topomatch.write_mesh(tmp_path / "x.xyz", V, F)
 
 
+@pytest.mark.parametrize("V, F, says", [
+    (np.zeros((0, 3)), np.zeros((0, 3), int), "no faces"),
+    (np.zeros(9), np.zeros((1, 3), int), "vertices must be an (n, 3) array"),
+    ([["a", "b", "c"]] * 4, [[0, 1, 2]], "vertices must be an (n, 3) array of numbers"),
+    (np.zeros((4, 3), complex), [[0, 1, 2]], "not complex"),
+    (np.eye(4)[:, :3], [[0, 1, 2.5]], "integer vertex indices"),
+    (np.eye(4)[:, :3], [[0, 1, 7]], "refers to vertex 7"),
+    (np.eye(4)[:, :3], [[0, 1, -1]], "refers to vertex -1"),
+    ([[np.nan, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0, 1, 2]], "not finite"),
+    (None, None, "vertices must be an (n, 3) array"),
+])
+def test_arrays_that_are_no_mesh_raise_value_error(V, F, says):
+    for call in (topomatch.topology, lambda V, F: topomatch.field(V, F, voxels=5000),
+                 lambda V, F: topomatch.match(V, F, V, F)):
+        with pytest.raises(ValueError) as e:
+            call(V, F)
+        assert says in str(e.value)
+
+
 def test_callbacks_from_worker_threads_and_their_exceptions():
     V, F = mesh("torus.off")
     seen = set()
