@@ -1,5 +1,6 @@
 // The command line: field and levels on shipped data, JSON reports, exit codes, no partial output.
 #include "helpers.h"
+#include "topomatch/levels.h"
 
 #include <doctest/doctest.h>
 
@@ -31,6 +32,14 @@ TEST_CASE("field and levels on the shipped torus report genus 1 and valid JSON")
     CHECK(f["input"]["boundary_edges"] == 0);
     CHECK(f["input"]["components"] == 1);
     CHECK(f["input"]["genus"] == 1);
+    // Beside the field, for viewers without grid metadata: the figures and each level's threshold.
+    const auto side = readJson(dir / "t.levels.json");
+    CHECK(side["vmax"] == f["vmax"]);
+    CHECK(side["rho"] == f["rho"]);
+    REQUIRE(side["levels"].size() == 101);
+    CHECK(side["levels"][65]["t"].get<double>() == doctest::Approx(0.65));
+    CHECK(side["levels"][65]["threshold"].get<double>() == doctest::Approx(topomatch::levelValue(0.65, f["vmax"].get<double>())));
+    CHECK(side["levels"][100]["threshold"].get<double>() == doctest::Approx(f["vmax"].get<double>()));
 
     const std::string out = dir / "levels";
     std::filesystem::create_directory(out);

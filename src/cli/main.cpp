@@ -131,6 +131,35 @@ std::string readTextFile(const std::string& path) {
     return text.str();
 }
 
+/// FIELD.levels.json beside FIELD.vdb: what the grids hold and the density threshold of every
+/// level, for tools that show no grid metadata (Blender).
+std::string fieldLevelsPath(const std::string& vdb) {
+    const fs::path p(vdb);
+    return (p.parent_path() / (p.stem().string() + ".levels.json")).string();
+}
+
+Json fieldLevelsJson(const std::string& vdb, const Field& f) {
+    Json j;
+    j["field"] = fs::path(vdb).filename().string();
+    j["side"] = sideName(f.side);
+    j["rho"] = f.rho;
+    j["vmax"] = f.vmax;
+    j["voxel_size"] = f.voxel_size;
+    j["unit"] = f.unit;
+    j["grids"] = {{"sdf", "signed distance to the input surface (world units = unit x value), negative inside, a narrow band of "
+                          "3 voxels each side (a level set)"},
+                  {"density", std::string("the field v on its domain (") +
+                                  (f.side == Side::Inner ? "inside the shape" : "the padded box outside it") +
+                                  "): 0 on the surface, up to vmax; level t is where v = threshold(t)"}};
+    j["how"] = "level t: Volume to Mesh on grid 'density' at the threshold below (inner: the form is v > threshold; "
+               "outer: the shape and v < threshold); t = 0 is the sdf grid's 0 level (Blender clamps density "
+               "thresholds to > 0). To see the density volume, scale it by about 1 / vmax.";
+    Json levels = Json::array();
+    for (double t : levelParameters(0.01)) levels.push_back({{"t", t}, {"threshold", levelValue(t, f.vmax)}});
+    j["levels"] = std::move(levels);
+    return j;
+}
+
 /// Appends the keys of `part` to `j`, in order.
 void append(Json& j, const Json& part) {
     for (auto it = part.begin(); it != part.end(); ++it) j[it.key()] = it.value();
@@ -414,9 +443,10 @@ int runEval(const EvalArgs& a, const Common& c) {
 }
 
 int runField(const FieldArgs& a, const Common& c) {
-    checkOutputs({a.output, c.json}, {a.mesh});
     if (fs::path(a.output).extension() != ".vdb")
         throw InputError(a.output + ": the field file must end in .vdb");
+    const std::string sidecar = fieldLevelsPath(a.output);
+    checkOutputs({a.output, sidecar, c.json}, {a.mesh});
     const Side side = parseSide(a.side);
 
     Progress p(c.quiet);
@@ -426,7 +456,7 @@ int runField(const FieldArgs& a, const Common& c) {
     p.end(std::to_string(mesh.vertices.size()) + " vertices, " + std::to_string(mesh.faces.size()) + " faces, " +
           std::to_string(topo.boundary_edges) + " boundary edges, " + std::to_string(topo.components) +
           " component(s)");
-    makeOutputDirectories({a.output, c.json});
+    makeOutputDirectories({a.output, sidecar, c.json});
 
     p.begin("voxelize");
     VoxelizeOptions vo;
@@ -467,6 +497,7 @@ int runField(const FieldArgs& a, const Common& c) {
 
     p.begin("write");
     writeField(a.output, field);
+    writeTextFile(sidecar, fieldLevelsJson(a.output, field).dump(2) + "\n");
     p.end();
 
     if (!c.json.empty()) {
