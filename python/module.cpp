@@ -81,8 +81,10 @@ public:
     template <class... Args>
     void operator()(Args&&... args) {
         if (fn_.is_none()) return;
-        py::gil_scoped_acquire gil;
+        // The lock first, then the GIL: a thread waiting for the lock must not hold the GIL, or
+        // the holder could not take it back when Python code in the callback lets it go.
         std::lock_guard<std::mutex> lock(mutex_);
+        py::gil_scoped_acquire gil;
         if (error_) throw Cancelled();
         try {
             fn_(std::forward<Args>(args)...);
