@@ -1,6 +1,7 @@
 // The deflation/inflation field: stencil assembly on the domain voxels and a parallel PCG solve.
 #include "topomatch/field.h"
 #include "topomatch/io.h"
+#include "huge_vector.h"
 
 #include <openvdb/tools/Interpolation.h>
 
@@ -8,6 +9,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -16,7 +18,6 @@
 #include <limits>
 #include <memory>
 #include <numeric>
-#include <sys/mman.h>
 
 namespace topomatch {
 
@@ -33,36 +34,7 @@ std::size_t availableMemory() {
 
 namespace {
 
-/// Allocator for the solver's large arrays: 2 MiB aligned and marked for transparent huge
-/// pages, which cuts the page faults of first touch by 512×.
-template <class T>
-struct HugeAllocator {
-    using value_type = T;
-    HugeAllocator() = default;
-    template <class U>
-    HugeAllocator(const HugeAllocator<U>&) {}
-    T* allocate(std::size_t n) {
-        const std::size_t bytes = n * sizeof(T);
-        constexpr std::size_t kHuge = 2u << 20;
-        if (bytes < 4 * kHuge) return static_cast<T*>(::operator new(bytes));
-        const std::size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
-        void* p = std::aligned_alloc(kHuge, rounded);
-        if (!p) throw std::bad_alloc();
-        ::madvise(p, rounded, MADV_HUGEPAGE);
-        return static_cast<T*>(p);
-    }
-    void deallocate(T* p, std::size_t n) {
-        if (n * sizeof(T) < 4 * (2u << 20)) ::operator delete(p);
-        else std::free(p);
-    }
-    template <class U>
-    bool operator==(const HugeAllocator<U>&) const { return true; }
-    template <class U>
-    bool operator!=(const HugeAllocator<U>&) const { return false; }
-};
-template <class T>
-using BigVector = std::vector<T, HugeAllocator<T>>;
-using Vec = BigVector<double>;
+using Vec = HugeVector<double>;
 
 using openvdb::Coord;
 using FloatLeaf = openvdb::FloatTree::LeafNodeType;
@@ -176,7 +148,7 @@ Domain outerDomain(const openvdb::FloatTree& sdf, const openvdb::CoordBBox& box)
 /// Rows are scaled by h², so off-diagonals are -1 and diag = #neighbours + Σ 1/θ + h²/ρ².
 struct Stencil {
     std::size_t n = 0;
-    BigVector<std::int32_t> nbr; // 6 per unknown, -1 for none
+    HugeVector<std::int32_t> nbr; // 6 per unknown, -1 for none
     Vec diag;
 };
 
@@ -210,9 +182,21 @@ private:
 Stencil assemble(const Domain& dom, const openvdb::FloatTree& sdf, int level, Side side, double h, double rho) {
     Stencil A;
     A.n = dom.size;
-    A.nbr.assign(6 * A.n, -1);
-    A.diag.assign(A.n, 0.0);
+    A.nbr.resize(6 * A.n); // every entry is written below
+    A.diag.resize(A.n);
     const double screen = (h * h) / (rho * rho);
+    // On coarse levels φ is a trilinear sample: taken once per cell here, then reused by the
+    // cell and by its neighbours (the same values, an eighth of the samples).
+    HugeVector<double> phiCell(level > 0 ? dom.size : 0);
+    if (level > 0)
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dom.origin.size()), [&](const auto& r) {
+            PhiAt phi(sdf, level);
+            for (std::size_t b = r.begin(); b < r.end(); ++b) {
+                std::size_t i = dom.offset[b];
+                for (auto it = dom.mask[b].beginOn(); it; ++it, ++i)
+                    phiCell[i] = phi(dom.origin[b] + FloatLeaf::offsetToLocalCoord(it.pos()));
+            }
+        });
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dom.origin.size()), [&](const auto& r) {
         LeafCache<openvdb::Int32Tree> idx(*dom.index);
         PhiAt phi(sdf, level);
@@ -228,7 +212,9 @@ Stencil assemble(const Domain& dom, const openvdb::FloatTree& sdf, int level, Si
             for (auto it = dom.mask[b].beginOn(); it; ++it, ++i) {
                 const Coord ijk = dom.origin[b] + FloatLeaf::offsetToLocalCoord(it.pos());
                 double diag = screen;
-                const double phiI = phi(ijk);
+                const double phiI = level > 0 ? phiCell[i] : phi(ijk);
+                std::int32_t* nbrI = &A.nbr[6 * i];
+                std::fill(nbrI, nbrI + 6, -1);
                 if (!inDomain(phiI)) {
                     // A coarse cell centred beyond the surface: its value is the boundary's, 0.
                     A.diag[i] = screen + 1.0 / kThetaMin;
@@ -239,13 +225,13 @@ Stencil assemble(const Domain& dom, const openvdb::FloatTree& sdf, int level, Si
                     const int j = idx.get(nb);
                     if (j >= 0) {
                         if (level > 0) {
-                            const double phiN = phi(nb);
+                            const double phiN = phiCell[std::size_t(j)];
                             if (!inDomain(phiN)) { // the surface passes between the two centres
                                 diag += 1.0 / crossingTheta(phiI, phiN);
                                 continue;
                             }
                         }
-                        A.nbr[6 * i + d] = j;
+                        nbrI[d] = j;
                         diag += 1.0;
                         continue;
                     }
@@ -365,10 +351,11 @@ private:
         const Stencil* A = nullptr;
         Stencil ownA;
         std::unique_ptr<Domain> dom;          // coarse levels only
-        BigVector<std::int32_t> children;   // 8 per cell: cells of the finer level (-1 none)
-        BigVector<std::int32_t> nbr27;      // 27 per cell: this level's cells at offsets -1..1
-        BigVector<Real> inv, x, b, r;
-        BigVector<std::int32_t> colour[2]; // cells with even / odd x+y+z
+        HugeVector<std::int32_t> children;   // 8 per cell: cells of the finer level (-1 none)
+        HugeVector<std::int32_t> nbr27;      // 27 per cell: this level's cells at offsets -1..1
+        HugeVector<Real> inv, x, b, r;
+        HugeVector<std::int32_t> colour[2]; // cells with even / odd x+y+z
+        bool mirrors = false;              // the outer side: cells can have neighbours beyond a wall
     };
 
     /// Parents of every cell, as blocks: each fine 8³ block maps into one 4³ quarter of a coarse
@@ -416,8 +403,9 @@ private:
     /// where the transfers extend the cell's own value instead.
     static void link(const Domain& fine, Level& c, const openvdb::CoordBBox& box) {
         const Domain& cd = *c.dom;
-        c.children.assign(8 * cd.size, -1);
-        c.nbr27.assign(27 * cd.size, -1);
+        c.children.resize(8 * cd.size); // every entry is written below
+        c.nbr27.resize(27 * cd.size);
+        c.mirrors = !box.empty();
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cd.origin.size()), [&](const auto& r) {
             openvdb::tree::ValueAccessor<const openvdb::Int32Tree> fi(*fine.index);
             LeafCache<openvdb::Int32Tree> ci(*cd.index);
@@ -451,7 +439,10 @@ private:
         const std::size_t n = L.A->n;
         L.inv.resize(n);
         for (std::size_t i = 0; i < n; ++i) L.inv[i] = Real(1.0 / L.A->diag[i]);
-        L.x.assign(n, Real(0)), L.b.assign(n, Real(0)), L.r.assign(n, Real(0));
+        // Written before they are read: b by apply() or restrictTo(), x by the first half-sweep
+        // from zero and the one after it (the cells of one colour have neighbours of the other
+        // only), r by the residual.
+        L.x.resize(n), L.b.resize(n), L.r.resize(n);
         // Colour lists block by block: counts, offsets, then a parallel fill.
         const std::size_t nb = dom.origin.size();
         std::vector<std::size_t> count[2] = {std::vector<std::size_t>(nb + 1, 0), std::vector<std::size_t>(nb + 1, 0)};
@@ -557,20 +548,30 @@ private:
 
     static void restrictTo(Level& L, Level& C) {
         // b_c = ½ Pᵀ r: gather over the children of the 27 neighbours that face each coarse cell.
+        // The taps come neighbour by neighbour: each neighbour's children are looked up once.
         const auto& taps = restrictionTaps();
+        static const std::array<std::size_t, 28> first = [&] {
+            std::array<std::size_t, 28> f{};
+            for (const Tap& t : taps) ++f[std::size_t(t.neighbour) + 1];
+            for (std::size_t k = 0; k < 27; ++k) f[k + 1] += f[k];
+            return f;
+        }();
         blockFor(C.A->n, [&](std::size_t a, std::size_t e) {
             for (std::size_t J = a; J < e; ++J) {
                 Real sum = 0;
                 const std::int32_t* nb = &C.nbr27[27 * J];
-                for (const Tap& t : taps) {
-                    const int K = nb[t.neighbour];
+                for (std::size_t k = 0; k < 27; ++k) {
+                    const int K = nb[k];
                     if (K < 0) continue;
-                    const int f = C.children[8 * std::size_t(K) + t.child];
-                    if (f >= 0) sum += t.weight * L.r[f];
+                    const std::int32_t* ch = &C.children[8 * std::size_t(K)];
+                    for (std::size_t t = first[k]; t < first[k + 1]; ++t) {
+                        const int f = ch[taps[t].child];
+                        if (f >= 0) sum += taps[t].weight * L.r[f];
+                    }
                 }
                 // Beyond a wall the prolongation reuses J's own value: the transpose adds those
                 // weights of J's children here.
-                for (int o = 0; o < 8; ++o) {
+                for (int o = 0; o < 8 && C.mirrors; ++o) {
                     const int f = C.children[8 * J + o];
                     if (f < 0) continue;
                     const Real w = mirrorWeight(nb, o);
@@ -823,10 +824,11 @@ Field solveField(const Voxelization& vox, const FieldOptions& opt) {
 
 void writeField(const std::string& path, const Field& field) {
     openvdb::initialize();
-    auto sdf = field.sdf->deepCopy();
+    // Shallow copies (the trees shared) to carry this file's names and metadata.
+    auto sdf = field.sdf->copy();
     sdf->setName("sdf");
     sdf->setGridClass(openvdb::GRID_LEVEL_SET);
-    auto density = field.density->deepCopy();
+    auto density = field.density->copy();
     openvdb::MetaMap meta;
     meta.insertMeta("rho", openvdb::DoubleMetadata(field.rho));
     meta.insertMeta("vmax", openvdb::DoubleMetadata(field.vmax));

@@ -213,20 +213,38 @@ void flipFaces(Mesh& mesh) {
 std::size_t capHoles(Mesh& mesh) {
     // Directed boundary edges: a->b used by a face while b->a is used by none (counting
     // multiplicities, so a non-manifold edge shared by three faces leaves one unmatched side).
-    std::unordered_map<std::uint64_t, int> directed;
-    directed.reserve(mesh.faces.size() * 3);
-    auto key = [](int a, int b) { return (std::uint64_t(std::uint32_t(a)) << 32) | std::uint32_t(b); };
+    // The directed edges leaving each vertex, sorted (CSR): the boundary comes out in (a, b)
+    // order, whatever the face order.
+    const std::size_t nv = mesh.vertices.size();
+    std::vector<std::size_t> first(nv + 1, 0);
     for (const auto& t : mesh.faces)
-        for (int k = 0; k < 3; ++k) ++directed[key(t[k], t[(k + 1) % 3])];
-    std::vector<std::pair<int, int>> boundary;
-    for (const auto& [k, n] : directed) {
-        const int a = int(k >> 32), b = int(k & 0xffffffffu);
-        auto it = directed.find(key(b, a));
-        const int back = it == directed.end() ? 0 : it->second;
-        for (int i = back; i < n; ++i) boundary.emplace_back(a, b);
+        for (int k = 0; k < 3; ++k) ++first[std::size_t(t[k]) + 1];
+    for (std::size_t v = 0; v < nv; ++v) first[v + 1] += first[v];
+    std::vector<int> to(first[nv]);
+    {
+        std::vector<std::size_t> next(first.begin(), first.end() - 1);
+        for (const auto& t : mesh.faces)
+            for (int k = 0; k < 3; ++k) to[next[std::size_t(t[k])]++] = t[(k + 1) % 3];
     }
+    for (std::size_t v = 0; v < nv; ++v)
+        std::sort(to.begin() + std::ptrdiff_t(first[v]), to.begin() + std::ptrdiff_t(first[v + 1]));
+    const auto uses = [&](int a, int b) { // faces using a->b
+        const auto lo = to.begin() + std::ptrdiff_t(first[std::size_t(a)]);
+        const auto hi = to.begin() + std::ptrdiff_t(first[std::size_t(a) + 1]);
+        const auto range = std::equal_range(lo, hi, b);
+        return int(range.second - range.first);
+    };
+    std::vector<std::pair<int, int>> boundary;
+    for (std::size_t a = 0; a < nv; ++a)
+        for (std::size_t k = first[a]; k < first[a + 1];) {
+            const int b = to[k];
+            std::size_t e = k;
+            while (e < first[a + 1] && to[e] == b) ++e;
+            const int n = int(e - k), back = uses(b, int(a));
+            for (int i = back; i < n; ++i) boundary.emplace_back(int(a), b);
+            k = e;
+        }
     if (boundary.empty()) return 0;
-    std::sort(boundary.begin(), boundary.end()); // deterministic whatever the hash order
 
     // Loops = connected components of the boundary edges.
     UnionFind uf(mesh.vertices.size());

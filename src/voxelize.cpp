@@ -1,6 +1,7 @@
 // Mesh → narrow-band level set, interior mask and maximal radius (see voxelize.h).
 #include "topomatch/voxelize.h"
 #include "topomatch/io.h"
+#include "huge_vector.h"
 
 #include <nanoflann.hpp>
 #include <openvdb/tools/LevelSetUtil.h>
@@ -142,7 +143,7 @@ double maximalRadiusVoxels(const openvdb::BoolTree& interior, const Soup& s, dou
     const openvdb::Coord lo = box.min(), dim = box.dim();
     const std::size_t nx = std::size_t(dim.x()), ny = std::size_t(dim.y()), nz = std::size_t(dim.z());
     constexpr double inf = std::numeric_limits<double>::infinity();
-    std::vector<float> g(nx * ny * nz, 0.f);
+    HugeVector<float> g(nx * ny * nz, 0.f);
     const auto at = [&](const openvdb::Coord& c) {
         return (std::size_t(c.x() - lo.x()) * ny + std::size_t(c.y() - lo.y())) * nz + std::size_t(c.z() - lo.z());
     };
@@ -186,7 +187,7 @@ double maximalRadiusVoxels(const openvdb::BoolTree& interior, const Soup& s, dou
                     reach.push_back(d);
                 }
             }
-    std::vector<float>().swap(g);
+    HugeVector<float>().swap(g);
 
     // Triangles in voxel units (the grid's index space before its translation). Only those on
     // the surface of the solid count: a self-intersecting mesh or overlapping parts leave
