@@ -18,6 +18,7 @@
 #include <limits>
 #include <memory>
 #include <numeric>
+#include <unordered_map>
 
 namespace topomatch {
 
@@ -38,21 +39,87 @@ using Vec = HugeVector<double>;
 
 using openvdb::Coord;
 using FloatLeaf = openvdb::FloatTree::LeafNodeType;
-using Int32Leaf = openvdb::Int32Tree::LeafNodeType;
 using LeafMask = FloatLeaf::NodeMaskType;
 
 constexpr double kThetaMin = 0.01; // closest sub-voxel boundary distance, in voxels
 const Coord kDirs[6] = {Coord(-1, 0, 0), Coord(1, 0, 0), Coord(0, -1, 0),
                         Coord(0, 1, 0),  Coord(0, 0, -1), Coord(0, 0, 1)};
 
+/// The unknown number of every voxel of a domain, -1 elsewhere: 512 numbers per 8³ block and a
+/// hash of the block origins. (An OpenVDB tree did this before; around the grid's origin each
+/// tree allocated eight 270 KB root-octant nodes, and on coarse levels their page faults cost
+/// more than the rest of building the level.)
+class BlockIndex {
+public:
+    struct Block {
+        std::int32_t v[FloatLeaf::SIZE];
+        std::int32_t getValue(const Coord& c) const { return v[FloatLeaf::coordToOffset(c)]; }
+    };
+    /// What LeafCache reads through (the interface of a ValueAccessor that it uses).
+    class Accessor {
+    public:
+        explicit Accessor(const BlockIndex& index) : index_(&index) {}
+        const Block* probeConstLeaf(const Coord& c) const { return index_->block(c); }
+        std::int32_t getValue(const Coord& c) const {
+            const Block* b = index_->block(c);
+            return b ? b->getValue(c) : -1;
+        }
+
+    private:
+        const BlockIndex* index_;
+    };
+
+    void build(const std::vector<Coord>& origin, const std::vector<LeafMask>& mask,
+               const std::vector<std::size_t>& offset) {
+        blocks_.resize(origin.size());
+        where_.clear();
+        where_.reserve(origin.size());
+        for (std::size_t b = 0; b < origin.size(); ++b) where_.emplace(key(origin[b]), std::uint32_t(b));
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, origin.size()), [&](const auto& r) {
+            for (std::size_t b = r.begin(); b < r.end(); ++b) {
+                std::fill(std::begin(blocks_[b].v), std::end(blocks_[b].v), -1);
+                std::int32_t k = std::int32_t(offset[b]);
+                for (auto it = mask[b].beginOn(); it; ++it) blocks_[b].v[it.pos()] = k++;
+            }
+        });
+    }
+    /// The block holding voxel c, or null.
+    const Block* block(const Coord& c) const {
+        const auto it = where_.find(key(c));
+        return it == where_.end() ? nullptr : &blocks_[it->second];
+    }
+
+private:
+    static std::uint64_t key(const Coord& c) { // block coordinates, 21 bits each
+        const auto part = [](int v) { return std::uint64_t(std::uint32_t(v >> 3) & 0x1FFFFFu); };
+        return (part(c.x()) << 42) | (part(c.y()) << 21) | part(c.z());
+    }
+    HugeVector<Block> blocks_;
+    std::unordered_map<std::uint64_t, std::uint32_t> where_;
+};
+
+/// How LeafCache reads a source: an OpenVDB tree through a ValueAccessor, or a BlockIndex.
+template <class Source>
+struct LeafSource {
+    using Accessor = openvdb::tree::ValueAccessor<const Source>;
+    using Leaf = typename Source::LeafNodeType;
+    using Value = typename Source::ValueType;
+};
+template <>
+struct LeafSource<BlockIndex> {
+    using Accessor = BlockIndex::Accessor;
+    using Leaf = BlockIndex::Block;
+    using Value = std::int32_t;
+};
+
 /// Values of a tree around one 8³ block: the 27 leaves of its 3×3×3 neighbourhood are probed
 /// once per block, so neighbour lookups do not thrash a ValueAccessor's one-leaf cache.
-template <class TreeT>
+template <class Source>
 class LeafCache {
 public:
-    using LeafT = typename TreeT::LeafNodeType;
-    using ValueT = typename TreeT::ValueType;
-    explicit LeafCache(const TreeT& tree) : acc_(tree) {}
+    using LeafT = typename LeafSource<Source>::Leaf;
+    using ValueT = typename LeafSource<Source>::Value;
+    explicit LeafCache(const Source& source) : acc_(source) {}
     void centre(const Coord& origin) {
         origin_ = origin;
         int k = 0;
@@ -70,7 +137,7 @@ public:
     }
 
 private:
-    openvdb::tree::ValueAccessor<const TreeT> acc_;
+    typename LeafSource<Source>::Accessor acc_;
     const LeafT* leaves_[27] = {};
     Coord origin_;
 };
@@ -81,7 +148,7 @@ struct Domain {
     std::vector<LeafMask> mask;
     std::vector<std::size_t> offset; // first unknown of each block
     std::size_t size = 0;
-    openvdb::Int32Tree::Ptr index;   // unknown number of each voxel, -1 elsewhere
+    std::shared_ptr<BlockIndex> index; // unknown number of each voxel, -1 elsewhere
 
     void finish() {
         offset.resize(origin.size());
@@ -90,13 +157,8 @@ struct Domain {
             offset[b] = size;
             size += mask[b].countOn();
         }
-        index = std::make_shared<openvdb::Int32Tree>(-1);
-        for (std::size_t b = 0; b < origin.size(); ++b) {
-            auto* leaf = new Int32Leaf(origin[b], -1, false);
-            int k = int(offset[b]);
-            for (auto it = mask[b].beginOn(); it; ++it) leaf->setValueOn(it.pos(), k++);
-            index->addLeaf(leaf);
-        }
+        index = std::make_shared<BlockIndex>();
+        index->build(origin, mask, offset);
     }
 };
 
@@ -198,7 +260,7 @@ Stencil assemble(const Domain& dom, const openvdb::FloatTree& sdf, int level, Si
             }
         });
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dom.origin.size()), [&](const auto& r) {
-        LeafCache<openvdb::Int32Tree> idx(*dom.index);
+        LeafCache<BlockIndex> idx(*dom.index);
         PhiAt phi(sdf, level);
         auto inDomain = [side](double phi) { return side == Side::Inner ? phi < 0.0 : phi >= 0.0; };
         auto crossingTheta = [](double phiI, double phiN) {
@@ -407,8 +469,8 @@ private:
         c.nbr27.resize(27 * cd.size);
         c.mirrors = !box.empty();
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cd.origin.size()), [&](const auto& r) {
-            openvdb::tree::ValueAccessor<const openvdb::Int32Tree> fi(*fine.index);
-            LeafCache<openvdb::Int32Tree> ci(*cd.index);
+            const BlockIndex& fi = *fine.index;
+            LeafCache<BlockIndex> ci(*cd.index);
             for (std::size_t b = r.begin(); b < r.end(); ++b) {
                 ci.centre(cd.origin[b]);
                 std::size_t i = cd.offset[b];
@@ -416,7 +478,7 @@ private:
                     const Coord I = cd.origin[b] + FloatLeaf::offsetToLocalCoord(it.pos());
                     // The 8 children share one fine leaf (2I is even).
                     const Coord first(2 * I.x(), 2 * I.y(), 2 * I.z());
-                    const auto* leaf = fi.probeConstLeaf(first);
+                    const auto* leaf = fi.block(first);
                     for (int o = 0; o < 8; ++o) {
                         const Coord ch(first.x() + (o >> 2), first.y() + ((o >> 1) & 1), first.z() + (o & 1));
                         c.children[8 * i + o] = leaf ? leaf->getValue(ch) : -1;
