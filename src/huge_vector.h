@@ -14,9 +14,9 @@ namespace topomatch {
 
 /// Allocator for large arrays: blocks from 1 MiB up are 2 MiB aligned and marked for
 /// transparent huge pages, which cuts the page faults of first touch by 512×. On this
-/// project's virtual machines a 4 KiB page fault costs about a microsecond, and before this
-/// allocator the faults of the solver's arrays were a third of the 500K-voxel ball's solve
-/// (BENCHMARKS.md). Smaller blocks come from operator new.
+/// project's virtual machines a 4 KiB page fault costs several microseconds (5–12 µs measured),
+/// and before this allocator the faults of the solver's arrays were a third of the 500K-voxel
+/// ball's solve (BENCHMARKS.md). Smaller blocks come from operator new.
 template <class T>
 struct HugeAllocator {
     using value_type = T;
