@@ -6,8 +6,9 @@
 // Neumann on the box). The 7-point stencil is assembled once on a flat index of the active
 // voxels; neighbours across the surface carry the Dirichlet condition at the sub-voxel crossing
 // θ = φ_i/(φ_i − φ_j) read from the level set (ghost-fluid, symmetric). The SPD system is solved
-// by conjugate gradients with a Jacobi preconditioner, parallel with TBB and deterministic for
-// any thread count (reductions go through fixed-size blocks summed in order).
+// by conjugate gradients preconditioned with a geometric multigrid V-cycle (Solver::Multigrid, the
+// default) or with Jacobi, parallel with TBB and deterministic for any thread count (reductions
+// go through fixed-size blocks summed in order).
 //
 //   topomatch::Field f = topomatch::solveField(vox, {topomatch::Side::Inner});
 //   // f.density: v on the domain voxels (fog volume), f.vmax, f.iterations, f.residual
