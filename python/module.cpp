@@ -196,18 +196,18 @@ void requireRange(const char* name, double x, double lo, double hi) {
 MethodOptions methodOptions(py::dict o) {
     MethodOptions m;
     m.side = parseSideMode(take<std::string>(o, "side"));
-    m.policy = parseLevelPolicy(take<std::string>(o, "level_policy"));
-    m.level_choice = parseLevelChoice(take<std::string>(o, "level_choice"));
-    m.consensus_levels = take<int>(o, "consensus_levels");
-    requireRange("consensus_levels", m.consensus_levels, 2, 50);
+    m.levels.policy = parseLevelPolicy(take<std::string>(o, "level_policy"));
+    m.levels.choice = parseLevelChoice(take<std::string>(o, "level_choice"));
+    m.levels.consensus_levels = take<int>(o, "consensus_levels");
+    requireRange("consensus_levels", m.levels.consensus_levels, 2, 50);
     const long long voxels = take<long long>(o, "voxels"), outer = take<long long>(o, "outer_voxels");
     requireRange("voxels", double(voxels), 1000, 2e9);
     requireRange("outer_voxels", double(outer), 1000, 2e9);
-    m.voxels = std::size_t(voxels);
-    m.outer_voxels = std::size_t(outer);
-    m.padding = take<double>(o, "padding");
-    requireRange("padding", m.padding, 0.0, 4.0);
-    m.max_memory = memoryLimit(take<double>(o, "max_memory"));
+    m.fields.voxels = std::size_t(voxels);
+    m.fields.outer_voxels = std::size_t(outer);
+    m.fields.padding = take<double>(o, "padding");
+    requireRange("padding", m.fields.padding, 0.0, 4.0);
+    m.fields.max_memory = memoryLimit(take<double>(o, "max_memory"));
     const std::string distance = take<std::string>(o, "distance");
     if (distance != "geodesic" && distance != "biharmonic")
         throw InputError("distance: " + distance + " is not geodesic or biharmonic");
@@ -322,6 +322,33 @@ PYBIND11_MODULE(_topomatch, m) {
         return d;
     });
 
+    // The keyword defaults of the Python functions, from the library's (defaults.h and the option
+    // structs), so that Python, the command line and C++ callers cannot drift apart.
+    m.def("defaults", [] {
+        const MethodOptions o;
+        py::dict d;
+        d["side"] = "auto";
+        d["level_policy"] = o.levels.policy == LevelPolicy::Same ? "same" : "any";
+        d["level_choice"] = o.levels.choice == LevelChoice::First ? "first" : "consensus";
+        d["consensus_levels"] = o.levels.consensus_levels;
+        d["voxels"] = o.fields.voxels;
+        d["outer_voxels"] = o.fields.outer_voxels;
+        d["padding"] = o.fields.padding;
+        d["tolerance"] = o.fields.tolerance;
+        d["step"] = o.levels.step;
+        d["distance"] = o.match.distance == DistanceKind::Geodesic ? "geodesic" : "biharmonic";
+        d["samples"] = o.match.samples;
+        d["eigenpairs"] = o.match.eigenpairs;
+        d["vertices_per_sample"] = o.match.vertices_per_sample;
+        d["refine"] = refineMethodName(o.refine.method);
+        d["field_side"] = sideName(FieldOptions{}.side);
+        d["field_voxels"] = VoxelizeOptions{}.target_voxels;
+        d["field_padding"] = FieldOptions{}.padding;
+        d["field_tolerance"] = FieldOptions{}.tolerance;
+        d["level_step"] = LevelOptions{}.step;
+        return d;
+    });
+
     m.def("match", [](const Doubles& V1, const Ints& F1, const Doubles& V2, const Ints& F2, py::dict options,
                       py::object landmarks, const std::string& cache, py::object progress) {
         const Mesh source = toMesh(V1, F1, "source"), target = toMesh(V2, F2, "target");
@@ -358,6 +385,7 @@ PYBIND11_MODULE(_topomatch, m) {
             }
         });
         cli::Json j = cli::methodReport(r, distance);
+        j["options"] = optionsText(o);
         j["fields_computed"] = store.computed();
         j["fields_reused"] = store.reused();
         py::dict out;

@@ -52,24 +52,9 @@ std::string stem(const std::string& p) { return fs::path(p).stem().string(); }
 /// Everything a pair's result depends on, as text: a record made under other options or from
 /// other input files is not resumed.
 std::string fingerprint(const BatchPair& p, const MethodOptions& o, std::size_t evalVertices) {
-    std::ostringstream s;
-    s.precision(17);
-    s << "v1 side=" << int(o.side) << " policy=" << int(o.policy);
-    if (o.level_choice == LevelChoice::Consensus) // absent for the default: older records stay valid
-        s << " choice=consensus:" << o.consensus_levels << ":" << o.consensus_spacing;
-    s << " voxels=" << o.voxels
-      << " outer_voxels=" << o.outer_voxels << " padding=" << o.padding << " step=" << o.step
-      << " tol=" << o.tolerance << " samples=" << o.match.samples << " distance=" << int(o.match.distance)
-      << " eigenpairs=" << o.match.eigenpairs << " vps=" << o.match.vertices_per_sample
-      << " anchors=" << o.match.dense_anchors << " refine=" << o.dense_refinements << " source=" << fileDigest(p.source)
-      << " target=" << fileDigest(p.target) << " truth=" << p.truth << " eval_vertices=" << evalVertices;
-    if (o.refine.method != RefineMethod::None) { // absent for none: records of the paper's method stay valid
-        const RefineOptions& f = o.refine;
-        s << " shells=" << f.first_shell << ":" << f.last_shell << ":" << f.shell_growth << ":" << f.iterations << ":"
-          << f.hypothesis_vertices << ":" << f.finalists << ":" << f.max_vertices << ":" << f.normal_weight << ":" << f.spectral_weight << ":"
-          << f.spectral_dimensions << ":" << f.smoothness << ":" << f.anchor_weight << ":" << int(f.seedless_starts);
-    }
-    return s.str();
+    // v2: every option, by method.h's canonical text (v1 records left some out: they are redone).
+    return "v2 " + optionsText(o) + " source=" + fileDigest(p.source) + " target=" + fileDigest(p.target) +
+           " truth=" + p.truth + " eval_vertices=" + std::to_string(evalVertices);
 }
 
 Json toJson(const PairRecord& r) {
@@ -171,7 +156,7 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
         MethodOptions mo = o.method;
         mo.on_stage = nullptr;
         // Up to `jobs` pairs solve fields at once: each gets its share of the memory limit.
-        if (o.jobs > 1) mo.max_memory /= std::size_t(o.jobs);
+        if (o.jobs > 1) mo.fields.max_memory /= std::size_t(o.jobs);
         const MethodResult r = matchShapes(source, target, mo, &cache);
         rec.side = r.side;
         rec.side_reason = r.side_reason;

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -33,22 +34,100 @@ SideMode parseSideMode(const std::string& name) {
     throw InputError("--side " + name + ": expected auto, inner, outer or none");
 }
 
+std::string fieldOptionsText(Side side, const MethodOptions& o) {
+    // Unchanged since the cache's v2 format: caches made before stay valid.
+    char buf[200];
+    if (side == Side::Inner)
+        std::snprintf(buf, sizeof buf, "v2 inner voxels=%zu tol=%.3g step=%.6g", o.fields.voxels, o.fields.tolerance,
+                      o.levels.step);
+    else
+        std::snprintf(buf, sizeof buf, "v2 outer box_voxels=%zu padding=%.6g tol=%.3g step=%.6g",
+                      o.fields.outer_voxels, o.fields.padding, o.fields.tolerance, o.levels.step);
+    return buf;
+}
+
+std::string optionsText(const MethodOptions& o) {
+    std::string text;
+    const auto word = [&](const char* name, const std::string& value) {
+        text += (text.empty() ? "" : " ") + std::string(name) + "=" + value;
+    };
+    const auto number = [&](const char* name, double x) {
+        // The shortest of %.15g and %.17g that reads back as x: exact, and 0.1 stays "0.1".
+        char buf[40];
+        std::snprintf(buf, sizeof buf, "%.15g", x);
+        if (std::strtod(buf, nullptr) != x) std::snprintf(buf, sizeof buf, "%.17g", x);
+        word(name, buf);
+    };
+    static const char* const sides[] = {"auto", "inner", "outer", "none"};
+    word("side", sides[int(o.side)]);
+    // fields
+    number("voxels", double(o.fields.voxels));
+    number("outer_voxels", double(o.fields.outer_voxels));
+    number("padding", o.fields.padding);
+    number("tolerance", o.fields.tolerance);
+    // levels
+    number("step", o.levels.step);
+    word("level_policy", o.levels.policy == LevelPolicy::Same ? "same" : "any");
+    word("level_choice", o.levels.choice == LevelChoice::First ? "first" : "consensus");
+    number("consensus_levels", o.levels.consensus_levels);
+    number("consensus_spacing", o.levels.consensus_spacing);
+    // sparse match (its own dense-fit options are the dense stage's in the method)
+    const MatchOptions& m = o.match;
+    number("samples", m.samples);
+    word("distance", m.distance == DistanceKind::Geodesic ? "geodesic" : "biharmonic");
+    number("eigenpairs", m.eigenpairs);
+    number("em_iterations", m.max_iterations);
+    number("orientation", m.orientation ? 1 : 0);
+    number("orientation_weight", m.orientation_weight);
+    number("vertices_per_sample", m.vertices_per_sample);
+    number("full_resolution_dense", m.full_resolution_dense ? 1 : 0);
+    // dense map
+    number("dense_anchors", o.dense.anchors);
+    number("dense_refinements", o.dense.refinements);
+    // refinement
+    const RefineOptions& f = o.refine;
+    word("refine", refineMethodName(f.method));
+    if (f.method != RefineMethod::None) {
+        number("first_shell", f.first_shell);
+        number("last_shell", f.last_shell);
+        number("shell_growth", f.shell_growth);
+        number("shell_iterations", f.iterations);
+        number("refine_vertices", double(f.max_vertices));
+        number("hypothesis_vertices", double(f.hypothesis_vertices));
+        number("finalists", f.finalists);
+        number("normal_weight", f.normal_weight);
+        number("spectral_weight", f.spectral_weight);
+        number("spectral_dimensions", f.spectral_dimensions);
+        number("smoothness", f.smoothness);
+        number("anchor_weight", f.anchor_weight);
+        number("anchor_fade", f.anchor_fade);
+        number("seedless_starts", f.seedless_starts ? 1 : 0);
+        number("landmark_anchors", f.landmarks ? 1 : 0);
+        std::string starts;
+        for (const auto& n : f.only_starts) starts += (starts.empty() ? "" : ",") + n;
+        if (!starts.empty()) {
+            for (char& c : starts)
+                if (c == ' ') c = '_';
+            word("only_starts", starts);
+        }
+    }
+    if (!o.landmarks.empty()) { // counted and hashed (FNV-1a over the pairs)
+        std::uint64_t hash = 1469598103934665603ull;
+        for (const auto& [a, b] : o.landmarks)
+            for (std::int64_t x : {std::int64_t(a), std::int64_t(b)})
+                for (int k = 0; k < 8; ++k) hash = (hash ^ std::uint64_t((x >> (8 * k)) & 0xff)) * 1099511628211ull;
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%zu:%016llx", o.landmarks.size(), (unsigned long long)hash);
+        word("landmarks", buf);
+    }
+    return text;
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-/// The options a side's field and levels depend on, as text (part of the key and the file).
-std::string sweepParameters(Side side, const MethodOptions& o) {
-    char buf[200];
-    if (side == Side::Inner)
-        std::snprintf(buf, sizeof buf, "v2 inner voxels=%zu tol=%.3g step=%.6g", o.voxels, o.tolerance, o.step);
-    else
-        std::snprintf(buf, sizeof buf, "v2 outer box_voxels=%zu padding=%.6g tol=%.3g step=%.6g", o.outer_voxels,
-                      o.padding, o.tolerance, o.step);
-    return buf;
-}
 
 /// Voxel size at which the outer side's padded box holds about `budget` voxels.
 double outerVoxelSize(const Mesh& mesh, double padding, std::size_t budget) {
@@ -68,18 +147,18 @@ constexpr std::size_t kVerticesPerSample = 10;
 
 Field computeField(const Mesh& mesh, Side side, const MethodOptions& o) {
     VoxelizeOptions vo;
-    vo.target_voxels = o.voxels;
-    vo.max_memory = o.max_memory;
-    if (side == Side::Outer) vo.voxel_size = outerVoxelSize(mesh, o.padding, o.outer_voxels);
+    vo.target_voxels = o.fields.voxels;
+    vo.max_memory = o.fields.max_memory;
+    if (side == Side::Outer) vo.voxel_size = outerVoxelSize(mesh, o.fields.padding, o.fields.outer_voxels);
     const Voxelization vox = voxelize(mesh, vo);
     FieldOptions fo;
     fo.side = side;
-    fo.padding = o.padding;
-    fo.tolerance = o.tolerance;
-    fo.max_memory = o.max_memory;
+    fo.padding = o.fields.padding;
+    fo.tolerance = o.fields.tolerance;
+    fo.max_memory = o.fields.max_memory;
     if (o.cancel) fo.on_iteration = [&](int, double) { throwIfCancelled(o.cancel); };
     Field f = solveField(vox, fo);
-    if (!(f.residual <= o.tolerance))
+    if (!(f.residual <= o.fields.tolerance))
         throw std::runtime_error("the field solve did not reach the tolerance (residual " + std::to_string(f.residual) +
                                  ")");
     return f;
@@ -133,7 +212,7 @@ std::string sweepKey(const Mesh& mesh, Side side, const MethodOptions& options) 
     std::uint64_t h = fnv1a(nullptr, 0);
     for (const auto& p : mesh.vertices) h = fnv1a(p.data(), 3 * sizeof(double), h);
     for (const auto& f : mesh.faces) h = fnv1a(f.data(), 3 * sizeof(int), h);
-    const std::string p = sweepParameters(side, options);
+    const std::string p = fieldOptionsText(side, options);
     h = fnv1a(p.data(), p.size(), h);
     char hex[17];
     std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
@@ -157,7 +236,7 @@ struct CachePaths {
 };
 CachePaths cachePaths(const std::string& directory, const std::string& key, Side side, const MethodOptions& o) {
     return {(fs::path(directory) / (key + ".vdb")).string(), (fs::path(directory) / (key + ".levels")).string(),
-            sweepParameters(side, o)};
+            fieldOptionsText(side, o)};
 }
 /// Seconds after which a cache lock whose time has not moved is taken for a dead holder's
 /// (TOPOMATCH_CACHE_STALE_SECONDS, default 120: well above NFS's attribute caching of 60 s).
@@ -193,7 +272,7 @@ std::shared_ptr<SweepCache::Entry> SweepCache::prepare(const Mesh& mesh, Side si
         // up another pair's work (a batch), which could ask for this entry and its held lock.
         tbb::this_task_arena::isolate([&] {
             s.field = std::make_shared<const Field>(computeField(mesh, side, options));
-            growLevels(*s.field, options.step, s.levels, kLevelChunk);
+            growLevels(*s.field, options.levels.step, s.levels, kLevelChunk);
         });
     };
     if (directory_.empty()) {
@@ -243,7 +322,7 @@ std::vector<LevelInfo> SweepCache::levels(const Mesh& mesh, Side side, const Met
     const auto entry = prepare(mesh, side, options, &solved);
     std::lock_guard<std::mutex> lock(entry->mutex);
     const std::size_t before = entry->sweep.levels.size();
-    tbb::this_task_arena::isolate([&] { growLevels(*entry->sweep.field, options.step, entry->sweep.levels, count); });
+    tbb::this_task_arena::isolate([&] { growLevels(*entry->sweep.field, options.levels.step, entry->sweep.levels, count); });
     if (!directory_.empty() && entry->sweep.levels.size() > before) {
         const CachePaths paths = cachePaths(directory_, sweepKey(mesh, side, options), side, options);
         writeTextFile(paths.table, levelsText(paths.parameters, entry->sweep.levels));
@@ -361,7 +440,7 @@ std::string noLevelsAdvice(const MethodResult& r, const MethodOptions& o, Side s
     };
     std::string why = "the source's level surfaces have genus " + genera(r.source_levels) + ", the target's " +
                       genera(r.target_levels) + " (in order of t)";
-    if (o.policy == LevelPolicy::Same) why += ", never equal at the same t";
+    if (o.levels.policy == LevelPolicy::Same) why += ", never equal at the same t";
     std::vector<std::string> options;
     const auto describe = [](const LevelPair& p) {
         char buf[120];
@@ -374,10 +453,10 @@ std::string noLevelsAdvice(const MethodResult& r, const MethodOptions& o, Side s
     const Side other = side == Side::Inner ? Side::Outer : Side::Inner;
     const auto& otherSweeps = other == Side::Inner ? inner : outer;
     if (!otherSweeps.first.levels.empty() && !otherSweeps.second.levels.empty()) {
-        const LevelPair p = selectLevels(otherSweeps.first.levels, otherSweeps.second.levels, other, o.policy, minVertices);
+        const LevelPair p = selectLevels(otherSweeps.first.levels, otherSweeps.second.levels, other, o.levels.policy, minVertices);
         if (p.found) options.push_back(std::string("--side ") + sideName(other) + " finds " + describe(p));
     }
-    if (o.policy == LevelPolicy::Same) {
+    if (o.levels.policy == LevelPolicy::Same) {
         const LevelPair p = selectLevels(r.source_levels, r.target_levels, side, LevelPolicy::Any, minVertices);
         if (p.found) options.push_back("--level-policy any finds " + describe(p));
     }
@@ -401,6 +480,7 @@ MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptio
         if (options.on_stage) options.on_stage(name);
     };
     MatchOptions mo = options.match;
+    mo.dense_anchors = options.dense.anchors; // one dense fit on every path
     if (mo.samples <= 0) mo.samples = defaultSampleCount(std::max(source.vertices.size(), target.vertices.size()));
     mo.on_stage = [&](const std::string& name) { stage("match: " + name); };
     // A level surface must carry the samples: fewer vertices than this and it is a speck.
@@ -461,10 +541,10 @@ MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptio
     // Grows both tables of a side in step until the selection is settled: genus 0 on the inner
     // side, the higher genus at t = 0 on the outer (no later level can do better), or until
     // every level is known.
-    const std::size_t total = levelParameters(options.step).size();
+    const std::size_t total = levelParameters(options.levels.step).size();
     const auto settle = [&](Side side, std::pair<ShapeSweep, ShapeSweep>& sw) {
         for (;;) {
-            const LevelPair p = selectLevels(sw.first.levels, sw.second.levels, side, options.policy, minVertices);
+            const LevelPair p = selectLevels(sw.first.levels, sw.second.levels, side, options.levels.policy, minVertices);
             const int best = side == Side::Inner
                                  ? 0
                                  : std::max(genusAtZero(sw.first.levels), genusAtZero(sw.second.levels));
@@ -487,7 +567,7 @@ MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptio
             const int voxels = genusAtZero(s.levels);
             if (mesh < 0 || voxels == mesh) continue;
             char line[400];
-            const std::size_t count = side == Side::Inner ? options.voxels : options.outer_voxels;
+            const std::size_t count = side == Side::Inner ? options.fields.voxels : options.fields.outer_voxels;
             std::snprintf(line, sizeof line,
                           "the %s mesh has genus %d, its %s field's surface at t = 0 %s (voxel size %.3g): %s; "
                           "--%s %zu (twice the resolution) may keep them apart",
@@ -523,7 +603,7 @@ MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptio
         r.outer_genus_at_zero = {genusAtZero(outer.first.levels), genusAtZero(outer.second.levels)};
         settle(Side::Outer, outer);
         const SideChoice c = chooseSide(inner.first.levels, inner.second.levels, outer.first.levels,
-                                        outer.second.levels, options.policy, minVertices);
+                                        outer.second.levels, options.levels.policy, minVertices);
         side = c.side;
         r.side_reason = c.reason;
         chosen = side == Side::Inner ? &inner : &outer;
@@ -559,11 +639,11 @@ MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptio
     // The levels to match: the selected pair, and with consensus (one t for both shapes) the
     // deeper ones of the same genus every consensus_spacing.
     std::vector<std::pair<std::size_t, std::size_t>> picks{{r.levels.source, r.levels.target}};
-    const bool consensus = options.level_choice == LevelChoice::Consensus && options.policy == LevelPolicy::Same &&
-                           r.levels.source == r.levels.target && options.consensus_levels > 1;
+    const bool consensus = options.levels.choice == LevelChoice::Consensus && options.levels.policy == LevelPolicy::Same &&
+                           r.levels.source == r.levels.target && options.levels.consensus_levels > 1;
     if (consensus) {
-        const std::size_t stride = std::max<std::size_t>(1, std::size_t(std::lround(options.consensus_spacing / options.step)));
-        const std::size_t need = std::min(total, r.levels.source + stride * std::size_t(options.consensus_levels - 1) + 1);
+        const std::size_t stride = std::max<std::size_t>(1, std::size_t(std::lround(options.levels.consensus_spacing / options.levels.step)));
+        const std::size_t need = std::min(total, r.levels.source + stride * std::size_t(options.levels.consensus_levels - 1) + 1);
         if (std::min(chosen->first.levels.size(), chosen->second.levels.size()) < need) {
             stage(std::string(sideName(side)) + " levels to " + std::to_string(need - 1));
             const auto start = Clock::now();
@@ -576,7 +656,7 @@ MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptio
         const auto& A = chosen->first.levels;
         const auto& B = chosen->second.levels;
         for (std::size_t i = r.levels.source + stride; i < std::min(A.size(), B.size()) &&
-                                                       picks.size() < std::size_t(options.consensus_levels);
+                                                       picks.size() < std::size_t(options.levels.consensus_levels);
              i += stride)
             if (A[i].manifold && B[i].manifold && A[i].genus == r.levels.genus && B[i].genus == r.levels.genus &&
                 A[i].vertices >= minVertices && B[i].vertices >= minVertices)
@@ -638,9 +718,9 @@ MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptio
         r.target_samples.push_back(ta[k]);
     }
     DenseMapOptions dense;
-    dense.anchors = options.match.dense_anchors;
+    dense.anchors = options.dense.anchors;
     r.dense = denseMapFromAnchors(source, target, r.source_samples, r.target_samples, dense,
-                                  options.dense_refinements)
+                                  options.dense.refinements)
                   .dense;
     addSeconds(r.seconds, "transfer", since(start));
     return r;

@@ -22,8 +22,8 @@ const std::string kData = TOPOMATCH_DATA_DIR;
 
 BatchOptions smallBatch(const std::string& out, int jobs) {
     BatchOptions o;
-    o.method.voxels = 40000;
-    o.method.outer_voxels = 80000;
+    o.method.fields.voxels = 40000;
+    o.method.fields.outer_voxels = 80000;
     o.method.match.samples = 50;
     // Batching is the subject here: the paper's method alone, but for the shard test.
     o.method.refine.method = RefineMethod::None;
@@ -168,7 +168,7 @@ TEST_CASE("pairs running at once share the memory limit") {
         fs::create_directory(out);
         BatchOptions o = smallBatch(out, jobs);
         o.method.side = SideMode::Inner;
-        o.method.max_memory = 8000000;
+        o.method.fields.max_memory = 8000000;
         const BatchSummary s = runBatch(readPairs(dir / "one.tsv"), o);
         REQUIRE(s.pairs.size() == 1);
         if (jobs == 1) {

@@ -10,6 +10,10 @@
 #include <doctest/doctest.h>
 
 #include <array>
+#include <cstdlib>
+#include <functional>
+#include <set>
+#include <sstream>
 #include <cmath>
 #include <filesystem>
 
@@ -25,8 +29,8 @@ const std::string kData = TOPOMATCH_DATA_DIR;
 MethodOptions small() {
     MethodOptions o;
     o.refine.method = RefineMethod::None;
-    o.voxels = 40000;
-    o.outer_voxels = 80000;
+    o.fields.voxels = 40000;
+    o.fields.outer_voxels = 80000;
     o.match.samples = 60;
     return o;
 }
@@ -113,7 +117,7 @@ TEST_CASE("levels by consensus: several levels of the first genus matched, the f
     const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
     const MethodResult first = matchShapes(glued, free, small());
     MethodOptions o = small();
-    o.level_choice = LevelChoice::Consensus;
+    o.levels.choice = LevelChoice::Consensus;
     const MethodResult r = matchShapes(glued, free, o);
     REQUIRE(r.found);
     CHECK(first.level_choice == "first");
@@ -126,7 +130,7 @@ TEST_CASE("levels by consensus: several levels of the first genus matched, the f
     for (std::size_t c = 0; c < r.level_candidates.size(); ++c) {
         const double t = r.level_candidates[c].t;
         if (c > 0) CHECK(t == doctest::Approx(r.level_candidates[c - 1].t + 0.04).epsilon(1e-6));
-        const std::size_t i = std::size_t(std::lround(t / o.step));
+        const std::size_t i = std::size_t(std::lround(t / o.levels.step));
         CHECK(r.source_levels[i].genus == 0);
         CHECK(r.target_levels[i].genus == 0);
         CHECK(r.level_candidates[c].disagreement >= 0.0);
@@ -214,7 +218,7 @@ TEST_CASE("the field cache: each field solved once, read back from disk, a damag
     CHECK(r.dense == first);
     // Other options, other keys.
     MethodOptions finer = o;
-    finer.voxels = 50000;
+    finer.fields.voxels = 50000;
     CHECK(sweepKey(glued, Side::Inner, finer) != key);
     CHECK(sweepKey(glued, Side::Outer, o) != key);
 }
@@ -258,4 +262,80 @@ TEST_CASE("tiny, huge and far-away coordinates: the same levels and a map as goo
         CHECK(agree > 0.7);
         CHECK(partAgreement(glued, free, r.dense, true, false, 6) > 0.85);
     }
+}
+
+TEST_CASE("the options' canonical text: every option named once, any change of one changes it") {
+    const MethodOptions base;
+    const std::string text = optionsText(base);
+    // Words "name=value", each name once, in a fixed order.
+    std::istringstream words(text);
+    std::set<std::string> names;
+    std::string w;
+    while (words >> w) {
+        const auto eq = w.find('=');
+        REQUIRE(eq != std::string::npos);
+        CHECK(names.insert(w.substr(0, eq)).second);
+    }
+    CHECK(names.size() >= 35);
+    CHECK(text.find(" padding=0.1 ") != std::string::npos);
+    MethodOptions odd;
+    odd.fields.padding = 0.1 + 1e-16; // the next double but one: exact, not rounded
+    const std::string oddText = optionsText(odd);
+    const std::size_t at = oddText.find(" padding=") + 9;
+    CHECK(std::strtod(oddText.c_str() + at, nullptr) == odd.fields.padding);
+    CHECK(oddText != text);
+    CHECK(optionsText(base) == text);
+    // A change in any stage's options shows.
+    std::vector<std::function<void(MethodOptions&)>> changes = {
+        [](MethodOptions& o) { o.side = SideMode::Inner; },
+        [](MethodOptions& o) { o.fields.voxels += 1; },
+        [](MethodOptions& o) { o.fields.outer_voxels += 1; },
+        [](MethodOptions& o) { o.fields.padding *= 1.0 + 1e-12; },
+        [](MethodOptions& o) { o.fields.tolerance *= 2.0; },
+        [](MethodOptions& o) { o.levels.step = 0.02; },
+        [](MethodOptions& o) { o.levels.policy = LevelPolicy::Any; },
+        [](MethodOptions& o) { o.levels.choice = LevelChoice::Consensus; },
+        [](MethodOptions& o) { o.levels.consensus_spacing = 0.05; },
+        [](MethodOptions& o) { o.match.samples = 100; },
+        [](MethodOptions& o) { o.match.distance = DistanceKind::Biharmonic; },
+        [](MethodOptions& o) { o.match.max_iterations = 10; },
+        [](MethodOptions& o) { o.match.orientation = false; },
+        [](MethodOptions& o) { o.match.orientation_weight = 0.1; },
+        [](MethodOptions& o) { o.match.vertices_per_sample = 20; },
+        [](MethodOptions& o) { o.dense.anchors = 8; },
+        [](MethodOptions& o) { o.dense.refinements = 0; },
+        [](MethodOptions& o) { o.refine.method = RefineMethod::None; },
+        [](MethodOptions& o) { o.refine.last_shell = 100; },
+        [](MethodOptions& o) { o.refine.anchor_fade = 2.0; },
+        [](MethodOptions& o) { o.refine.spectral_weight = 0.05; },
+        [](MethodOptions& o) { o.refine.only_starts = {"seed"}; },
+        [](MethodOptions& o) { o.landmarks = {{0, 1}, {2, 3}, {4, 5}}; },
+    };
+    std::set<std::string> seen{text};
+    for (std::size_t k = 0; k < changes.size(); ++k) {
+        CAPTURE(k);
+        MethodOptions o;
+        changes[k](o);
+        CHECK(seen.insert(optionsText(o)).second);
+    }
+    // Landmarks are hashed: the same count elsewhere is another text.
+    MethodOptions a, b;
+    a.landmarks = {{0, 1}, {2, 3}, {4, 5}};
+    b.landmarks = {{0, 1}, {2, 3}, {4, 6}};
+    CHECK(optionsText(a) != optionsText(b));
+    // What changes no result is not in it.
+    MethodOptions quiet;
+    quiet.fields.max_memory = 12345;
+    quiet.on_stage = [](const std::string&) {};
+    CHECK(optionsText(quiet) == text);
+    // The field cache's key depends on the field stage and the level step only.
+    const Mesh m = makeSphere(1.0, 2);
+    MethodOptions refined;
+    refined.refine.last_shell = 100;
+    refined.match.samples = 100;
+    CHECK(sweepKey(m, Side::Inner, refined) == sweepKey(m, Side::Inner, base));
+    MethodOptions padded;
+    padded.fields.padding = 0.2;
+    CHECK(sweepKey(m, Side::Inner, padded) == sweepKey(m, Side::Inner, base));
+    CHECK(sweepKey(m, Side::Outer, padded) != sweepKey(m, Side::Outer, base));
 }

@@ -149,8 +149,8 @@ TEST_CASE("bad anchors and meshes are refused") {
 TEST_CASE("the method with the refinement: the glued figure's parts kept, and none gives the seed") {
     const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
     MethodOptions o;
-    o.voxels = 40000;
-    o.outer_voxels = 80000;
+    o.fields.voxels = 40000;
+    o.fields.outer_voxels = 80000;
     o.match.samples = 60;
     const MethodResult refined = matchShapes(glued, free, o);
     o.refine.method = RefineMethod::None;

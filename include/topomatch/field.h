@@ -14,6 +14,7 @@
 //   // f.density: v on the domain voxels (fog volume), f.vmax, f.iterations, f.residual
 #pragma once
 
+#include "topomatch/defaults.h"
 #include "topomatch/voxelize.h"
 
 #include <functional>
@@ -26,8 +27,8 @@ enum class Solver { Multigrid, Jacobi };
 
 struct FieldOptions {
     Side side = Side::Inner;
-    double padding = 0.5;        ///< outer side: box margin as a fraction of the largest extent
-    double tolerance = 1e-6;     ///< relative residual |b - Av| / |b|
+    double padding = defaults::padding;     ///< outer side: box margin as a fraction of the largest extent
+    double tolerance = defaults::tolerance; ///< relative residual |b - Av| / |b|
     int max_iterations = 20000;
     Solver solver = Solver::Multigrid;
     /// Refuse (InputError) before allocating when the solve would need more than this many

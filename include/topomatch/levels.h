@@ -11,6 +11,7 @@
 //   for (auto& l : s.levels) if (l.manifold) std::cout << l.t << " genus " << l.genus << "\n";
 #pragma once
 
+#include "topomatch/defaults.h"
 #include "topomatch/mesh.h"
 
 #include <functional>
@@ -42,7 +43,7 @@ struct LevelInfo {
 };
 
 struct LevelOptions {
-    double step = 0.01;
+    double step = defaults::step;
     bool keep_surfaces = false;    ///< fill LevelSweep::surfaces
     /// Only the levels first, first+1, …, first+count−1 of levelParameters(step) (a sweep in
     /// pieces, for callers that stop once they have what they need).

@@ -20,6 +20,7 @@
 // The pieces are public for tests and tools: classicalMDS, isometricDistortion, matchSamples.
 #pragma once
 
+#include "topomatch/defaults.h"
 #include "topomatch/mesh.h"
 
 #include <Eigen/Core>
@@ -39,7 +40,7 @@ struct MatchOptions {
     int max_iterations = 30;         ///< EM iterations at most
     bool orientation = true;         ///< prefer maps that keep the surfaces' orientation
     double orientation_weight = 0.03; ///< weight of turned neighbour triangles in the EM's cost
-    int dense_anchors = 12;          ///< matched samples each dense correspondence is fitted to
+    int dense_anchors = defaults::dense_anchors; ///< matched samples each dense correspondence is fitted to
     int vertices_per_sample = 40;    ///< finer meshes (2.5×) are matched decimated to this; 0: never
     /// false: a decimated match skips the full-resolution dense fit, and each vertex takes the
     /// image of the coarse vertex it was merged into (enough when only the samples are used).

@@ -25,6 +25,7 @@
 //   if (r.found) r.dense[v];     // target vertex of source vertex v
 #pragma once
 
+#include "topomatch/defaults.h"
 #include "topomatch/io.h"
 #include "topomatch/levels.h"
 #include "topomatch/match.h"
@@ -65,23 +66,43 @@ LevelChoice parseLevelChoice(const std::string& name);
 /// "auto"/"inner"/"outer"/"none" → SideMode; throws InputError otherwise.
 SideMode parseSideMode(const std::string& name);
 
-struct MethodOptions {
-    SideMode side = SideMode::Auto;
-    LevelPolicy policy = LevelPolicy::Same;
-    LevelChoice level_choice = LevelChoice::First;
-    int consensus_levels = 8;           ///< levels matched at most, the first included
-    double consensus_spacing = 0.04;    ///< in t between them
-    std::size_t voxels = 500000;        ///< inner side: interior voxels (the paper's size)
+/// The fields of both sides (voxelize.h, field.h): what a shape's field depends on.
+struct FieldStageOptions {
+    std::size_t voxels = defaults::voxels;             ///< inner side: interior voxels
     /// Outer side: voxels of the padded box. The exterior of a human fills ~90% of its box, so
     /// the inner side's voxel size would give 50M voxels there; 1M bridges the cuts tried.
-    std::size_t outer_voxels = 1000000;
-    double padding = 0.1;               ///< outer side: box margin, fraction of the largest extent
-    double step = 0.01;                 ///< level spacing in t
-    double tolerance = 1e-6;            ///< field solve
-    std::size_t max_memory = 0;         ///< refuse larger fields (InputError); 0: no limit
-    MatchOptions match;                 ///< samples 0: the paper's count for the larger input mesh
-    int dense_refinements = 1;          ///< moved-anchor refits of the dense map on the inputs
-    RefineOptions refine;               ///< the refinement after the seed (method None: off)
+    std::size_t outer_voxels = defaults::outer_voxels;
+    double padding = defaults::padding;                ///< outer side: box margin, fraction of the largest extent
+    double tolerance = defaults::tolerance;            ///< field solve
+    std::size_t max_memory = 0;                        ///< refuse larger fields (InputError); 0: no limit
+};
+
+/// The level tables and the choice of the comparable levels (levels.h, select.h).
+struct LevelStageOptions {
+    double step = defaults::step;                      ///< level spacing in t
+    LevelPolicy policy = LevelPolicy::Same;
+    LevelChoice choice = LevelChoice::First;
+    int consensus_levels = 8;                          ///< levels matched at most, the first included
+    double consensus_spacing = 0.04;                   ///< in t between them
+};
+
+/// The dense map on the input meshes from the sparse map's anchors (transfer.h): the same
+/// fit on every path of the method (matched levels, or the input meshes as they are).
+struct DenseStageOptions {
+    int anchors = defaults::dense_anchors;             ///< matched samples each vertex is fitted to
+    int refinements = 1;                               ///< moved-anchor refits on the inputs (levels path)
+};
+
+/// The method's options, one struct per stage, in the order the stages run: fields → levels →
+/// sparse match (match.h; samples 0: the paper's count for the larger input mesh) → dense map
+/// → refinement (refine.h; method None: off). optionsText() is their one canonical text.
+struct MethodOptions {
+    SideMode side = SideMode::Auto;
+    FieldStageOptions fields;
+    LevelStageOptions levels;
+    MatchOptions match;
+    DenseStageOptions dense;
+    RefineOptions refine;
     /// User landmarks (source vertex, target vertex): the refinement's only start and anchors.
     std::vector<std::pair<int, int>> landmarks;
     std::function<void(const std::string&)> on_stage; ///< stage names as they begin
@@ -89,6 +110,17 @@ struct MethodOptions {
     /// its next stage, field-solver iteration or refinement shell. nullptr: never.
     const std::atomic<bool>* cancel = nullptr;
 };
+
+/// Every option a result depends on, as one line of `name=value` words in a fixed order
+/// (numbers exact: they read back as the same double): the batch's record of a pair and the reports carry it, so a result
+/// can be reproduced and a record made under other options is not resumed. The memory limit,
+/// callbacks and cancel flag are not in it (they change no result); landmarks are counted and
+/// hashed.
+std::string optionsText(const MethodOptions& options);
+
+/// The part of optionsText() one shape's field and level table on `side` depend on: the
+/// field cache's key (with the mesh's content) and the cached file's own record.
+std::string fieldOptionsText(Side side, const MethodOptions& options);
 
 /// One shape's field on one side and the first levels of its table (a sweep stops once the
 /// selection is settled: at genus 0 on the inner side, at the higher genus at t = 0 on the outer).

@@ -15,6 +15,7 @@
 #pragma once
 
 #include "topomatch/geodesic.h"
+#include "topomatch/defaults.h"
 #include "topomatch/mesh.h"
 
 #include <vector>
@@ -22,7 +23,7 @@
 namespace topomatch {
 
 struct DenseMapOptions {
-    int anchors = 12;       ///< nearest anchors each vertex is fitted to
+    int anchors = defaults::dense_anchors; ///< nearest anchors each vertex is fitted to
     double margin = 1.0;    ///< candidate radius beyond the nearest anchor, in target sampling radii
 };
 

@@ -16,11 +16,12 @@
 // The voxel size is either given or chosen so that the interior holds about `target_voxels`
 // voxels (h = cbrt(volume / N)).
 //
-//   topomatch::VoxelizeOptions opt; opt.target_voxels = 500000;
+//   topomatch::VoxelizeOptions opt; opt.target_voxels = 2000000;
 //   topomatch::Voxelization vox = topomatch::voxelize(mesh, opt);
 //   double rho = vox.rho;
 #pragma once
 
+#include "topomatch/defaults.h"
 #include "topomatch/mesh.h"
 
 #include <openvdb/openvdb.h>
@@ -31,7 +32,7 @@ namespace topomatch {
 
 struct VoxelizeOptions {
     double voxel_size = 0.0;            ///< world units; 0 = derive from target_voxels
-    std::size_t target_voxels = 500000; ///< interior voxels wanted when voxel_size is 0
+    std::size_t target_voxels = defaults::voxels; ///< interior voxels wanted when voxel_size is 0
     int band = 3;                       ///< voxels of distance kept on each side of the surface
     bool cap_holes = true;              ///< close boundary loops before voxelizing
     /// Refuse (InputError) before voxelizing when about kVoxelizeBytesPerVoxel per interior

@@ -65,9 +65,14 @@ def topology(V, F):
     return _topomatch.topology(*_mesh(V, F, "mesh"))
 
 
-def match(V1, F1, V2, F2, *, side="auto", level_policy="same", level_choice="first", consensus_levels=8,
-          voxels=500000, outer_voxels=1000000, padding=0.1, max_memory=0.0, distance="geodesic", samples=0,
-          eigenpairs=100, vertices_per_sample=40, refine="shells", landmarks=None, cache=None, progress=None):
+_D = _topomatch.defaults()  # the library's defaults: the command line's too
+
+
+def match(V1, F1, V2, F2, *, side=_D["side"], level_policy=_D["level_policy"], level_choice=_D["level_choice"],
+          consensus_levels=_D["consensus_levels"], voxels=_D["voxels"], outer_voxels=_D["outer_voxels"],
+          padding=_D["padding"], max_memory=0.0, distance=_D["distance"], samples=_D["samples"],
+          eigenpairs=_D["eigenpairs"], vertices_per_sample=_D["vertices_per_sample"], refine=_D["refine"],
+          landmarks=None, cache=None, progress=None):
     """Matches the source (V1, F1) to the target (V2, F2): the whole method, as `topomatch match`.
 
     side: "auto", "inner" (deflate), "outer" (inflate) or "none" (the input meshes as they are).
@@ -94,8 +99,8 @@ def match(V1, F1, V2, F2, *, side="auto", level_policy="same", level_choice="fir
     return _topomatch.match(V1, F1, V2, F2, options, landmarks, "" if cache is None else str(cache), progress)
 
 
-def field(V, F, *, side="inner", voxels=500000, voxel_size=0.0, padding=0.25, tolerance=1e-6, solver="multigrid",
-          max_memory=0.0, progress=None):
+def field(V, F, *, side=_D["field_side"], voxels=_D["field_voxels"], voxel_size=0.0, padding=_D["field_padding"],
+          tolerance=_D["field_tolerance"], solver="multigrid", max_memory=0.0, progress=None):
     """The deflation (inner) or inflation (outer) field of a mesh, as `topomatch field`.
 
     Returns a Field: .metadata (side, rho, vmax, voxel_size, unit, active_voxels), .report (the
@@ -113,7 +118,7 @@ def read_field(path):
     return _topomatch.read_field(str(path))
 
 
-def levels(field, *, step=0.01, progress=None):
+def levels(field, *, step=_D["level_step"], progress=None):
     """The level surfaces of a field, t = 0, step, ... up to 1, as `topomatch levels`.
 
     Returns a list of dicts: t, isovalue, vertices, faces (the largest component's mesh),

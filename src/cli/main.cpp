@@ -47,22 +47,22 @@ void addCommon(CLI::App* cmd, Common& c) {
 
 struct FieldArgs {
     std::string mesh, output, side = "inner", solver = "multigrid";
-    long long voxels = 500000;
-    double voxelSize = 0.0, padding = 0.25, tolerance = 1e-6;
+    long long voxels = (long long)defaults::voxels;
+    double voxelSize = 0.0, padding = defaults::padding, tolerance = defaults::tolerance;
     double maxMemoryGB = 0.0; // 0: 90% of what the machine has available
 };
 
 struct LevelsArgs {
     std::string field, outDir, format = "ply";
-    double step = 0.01;
+    double step = defaults::step;
 };
 
 struct MatchArgs {
     std::string source, target, output, side = "auto", distance = "geodesic", cache, levelPolicy = "same", levelChoice = "first", outDir;
     std::string refine = "shells", landmarks;
     int samples = 0, eigenpairs = 100, verticesPerSample = 40, consensusLevels = 8;
-    long long voxels = 500000, outerVoxels = 1000000;
-    double padding = 0.1, maxMemoryGB = 0.0;
+    long long voxels = (long long)defaults::voxels, outerVoxels = (long long)defaults::outer_voxels;
+    double padding = defaults::padding, maxMemoryGB = 0.0;
 };
 
 struct BatchArgs {
@@ -84,13 +84,13 @@ struct EvalArgs {
 MethodOptions methodOptions(const MatchArgs& a) {
     MethodOptions o;
     o.side = parseSideMode(a.side);
-    o.policy = parseLevelPolicy(a.levelPolicy);
-    o.level_choice = parseLevelChoice(a.levelChoice);
-    o.consensus_levels = a.consensusLevels;
-    o.voxels = std::size_t(a.voxels);
-    o.outer_voxels = std::size_t(a.outerVoxels);
-    o.padding = a.padding;
-    o.max_memory = a.maxMemoryGB > 0.0 ? std::size_t(a.maxMemoryGB * 1e9) : std::size_t(0.9 * double(availableMemory()));
+    o.levels.policy = parseLevelPolicy(a.levelPolicy);
+    o.levels.choice = parseLevelChoice(a.levelChoice);
+    o.levels.consensus_levels = a.consensusLevels;
+    o.fields.voxels = std::size_t(a.voxels);
+    o.fields.outer_voxels = std::size_t(a.outerVoxels);
+    o.fields.padding = a.padding;
+    o.fields.max_memory = a.maxMemoryGB > 0.0 ? std::size_t(a.maxMemoryGB * 1e9) : std::size_t(0.9 * double(availableMemory()));
     o.match.samples = a.samples;
     o.match.distance = a.distance == "biharmonic" ? DistanceKind::Biharmonic : DistanceKind::Geodesic;
     o.match.eigenpairs = a.eigenpairs;
@@ -165,6 +165,13 @@ void append(Json& j, const Json& part) {
     for (auto it = part.begin(); it != part.end(); ++it) j[it.key()] = it.value();
 }
 
+/// " (default X)" for a help text, X as the library's default prints.
+std::string byDefault(double x) {
+    char buf[48];
+    std::snprintf(buf, sizeof buf, " (default %.10g)", x);
+    return buf;
+}
+
 /// The options of the method, shared by match and batch.
 void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
     cmd->add_option("--side", m.side,
@@ -180,11 +187,11 @@ void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
         ->check(CLI::IsMember({"first", "consensus"}));
     cmd->add_option("--consensus-levels", m.consensusLevels, "consensus: levels matched at most, the first included (default 8)")
         ->check(CLI::Range(2, 50));
-    cmd->add_option("--voxels", m.voxels, "inner fields: interior voxels (default 500000)")
+    cmd->add_option("--voxels", m.voxels, "inner fields: interior voxels" + byDefault(double(defaults::voxels)))
         ->transform(wholeNumber(1000LL, 2000000000LL));
-    cmd->add_option("--outer-voxels", m.outerVoxels, "outer fields: voxels of the padded box (default 1000000)")
+    cmd->add_option("--outer-voxels", m.outerVoxels, "outer fields: voxels of the padded box" + byDefault(double(defaults::outer_voxels)))
         ->transform(wholeNumber(1000LL, 2000000000LL));
-    cmd->add_option("--padding", m.padding, "outer fields: box margin, fraction of the largest extent (default 0.1)")
+    cmd->add_option("--padding", m.padding, "outer fields: box margin, fraction of the largest extent" + byDefault(defaults::padding))
         ->check(CLI::Range(0.0, 4.0));
     cmd->add_option("--max-memory", m.maxMemoryGB,
                     "refuse fields estimated above this many GB (default: 90% of available; batch: shared by the -j pairs)")
@@ -269,6 +276,7 @@ int runMatch(const MatchArgs& a, const Common& c) {
         j["command"] = "match";
         j["source"] = cli::meshReport(a.source, source, sourceTopology);
         j["target"] = cli::meshReport(a.target, target, targetTopology);
+        j["options"] = optionsText(o);
         append(j, cli::methodReport(r, a.distance));
         j["map"] = r.found ? Json(a.output) : Json(nullptr);
         j["sparse_map"] = r.found ? Json(sparseMapPath(a.output)) : Json(nullptr);
@@ -593,14 +601,14 @@ int main(int argc, char** argv) {
     field->add_option("-o,--output", fa.output, "output FIELD.vdb")->required();
     field->add_option("--side", fa.side, "inner (deflation) or outer (inflation)")
         ->check(CLI::IsMember({"inner", "outer"}));
-    auto* vox = field->add_option("--voxels", fa.voxels, "target number of interior voxels (default 500000)")
+    auto* vox = field->add_option("--voxels", fa.voxels, "target number of interior voxels" + byDefault(double(defaults::voxels)))
                     ->transform(wholeNumber(1000LL, 2000000000LL));
     field->add_option("--voxel-size", fa.voxelSize, "voxel size in mesh units (instead of --voxels)")
         ->check(CLI::PositiveNumber)
         ->excludes(vox);
-    field->add_option("--padding", fa.padding, "outer side: box margin, fraction of the largest extent (default 0.25)")
+    field->add_option("--padding", fa.padding, "outer side: box margin, fraction of the largest extent" + byDefault(defaults::padding))
         ->check(CLI::Range(0.0, 4.0));
-    field->add_option("--tolerance", fa.tolerance, "relative residual of the solve (default 1e-6)")
+    field->add_option("--tolerance", fa.tolerance, "relative residual of the solve" + byDefault(defaults::tolerance))
         ->check(CLI::Range(1e-14, 1e-1));
     field->add_option("--max-memory", fa.maxMemoryGB, "refuse jobs estimated above this many GB (default: 90% of available)")
         ->check(CLI::PositiveNumber);
@@ -611,7 +619,7 @@ int main(int argc, char** argv) {
     LevelsArgs la;
     auto* levels = app.add_subcommand("levels", "level surfaces of a field with their genus");
     levels->add_option("FIELD", la.field, "FIELD.vdb written by 'topomatch field'")->required();
-    levels->add_option("--step", la.step, "level spacing in t (default 0.01)");
+    levels->add_option("--step", la.step, "level spacing in t" + byDefault(defaults::step));
     levels->add_option("--out-dir", la.outDir, "write every level surface into this directory");
     levels->add_option("--format", la.format, "format of the surfaces written: ply, obj or off (default ply)");
     addCommon(levels, common);

@@ -3,6 +3,7 @@
 Run by ctest (PYTHONPATH=build/python, TOPOMATCH_CLI and TOPOMATCH_DATA_DIR set), or by hand:
     PYTHONPATH=build/python TOPOMATCH_CLI=build/topomatch /usr/bin/python3 -m pytest tests/python
 """
+import json
 import math
 import os
 import signal
@@ -81,7 +82,7 @@ def test_match_gives_the_command_line_s_map_byte_for_byte(tmp_path):
     out = tmp_path / "map.txt"
     a, b = os.path.join(DATA, "figure_glued.off"), os.path.join(DATA, "figure_free.off")
     subprocess.run([CLI, "match", a, b, "-o", str(out), "--voxels", "60000", "--outer-voxels", "120000",
-                    "--samples", "60", "-q"], check=True)
+                    "--samples", "60", "-q", "--json", str(tmp_path / "map.json")], check=True)
     V1, F1 = topomatch.read_mesh(a)
     V2, F2 = topomatch.read_mesh(b)
     stages = []
@@ -95,6 +96,10 @@ def test_match_gives_the_command_line_s_map_byte_for_byte(tmp_path):
     assert rep["side"] == "inner" and rep["genus"] == 0
     assert rep["refine"]["method"] == "shells"
     assert "refine" in stages and stages[0] == "inner fields"
+    # Every option the same, defaults included (the canonical text of both).
+    with open(tmp_path / "map.json") as f:
+        assert rep["options"] == json.load(f)["options"]
+    assert " padding=0.1 " in rep["options"]
 
 
 def test_evaluate_with_an_array_or_a_spec():
