@@ -416,8 +416,10 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         for (int it = 0; it < options.iterations; ++it) aligner.round(a, shells.back(), true);
         return shells;
     };
-    for (auto& a : starts) {
-        align(Sc, Tc, workCoarse, a);
+    // The starts are independent: aligned side by side (each on its own, so the result does not
+    // depend on the thread count), listed in their order.
+    tbb::parallel_for(std::size_t(0), starts.size(), [&](std::size_t k) { align(Sc, Tc, workCoarse, starts[k]); });
+    for (const auto& a : starts) {
         out.hypotheses.push_back({a.name, a.energy, -1.0, false});
         out.hypotheses.back().bending = a.bending;
     }
@@ -428,11 +430,17 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     const auto total = [](const Alignment& a) { return a.energy + a.bending; };
     std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return total(starts[x]) < total(starts[y]); });
     order.resize(std::min<std::size_t>(order.size(), std::size_t(std::max(1, options.finalists))));
+    std::vector<Alignment> finalists(order.size());
+    std::vector<std::vector<int>> schedules(order.size());
+    tbb::parallel_for(std::size_t(0), order.size(), [&](std::size_t f) {
+        finalists[f] = starts[order[f]];
+        schedules[f] = align(S, T, work, finalists[f]);
+    });
     Alignment a;
     std::size_t win = order.front();
     for (std::size_t f = 0; f < order.size(); ++f) {
-        Alignment candidate = starts[order[f]];
-        out.shells = align(S, T, work, candidate);
+        Alignment& candidate = finalists[f];
+        out.shells = schedules[f];
         out.hypotheses[order[f]].fine_energy = candidate.energy;
         out.hypotheses[order[f]].fine_bending = candidate.bending;
         if (f == 0 || total(candidate) < total(a)) a = std::move(candidate), win = order[f];
