@@ -470,104 +470,103 @@ std::string noLevelsAdvice(const MethodResult& r, const MethodOptions& o, Side s
 } // namespace
 
 namespace {
-/// The paper's method: the seed of the refinement.
-MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptions& options, SweepCache* cache) {
-    SweepCache local;
-    SweepCache& store = cache ? *cache : local;
-    MethodResult r;
-    const auto stage = [&](const std::string& name) {
-        throwIfCancelled(options.cancel);
-        if (options.on_stage) options.on_stage(name);
-    };
-    MatchOptions mo = options.match;
-    mo.dense_anchors = options.dense.anchors; // one dense fit on every path
-    if (mo.samples <= 0) mo.samples = defaultSampleCount(std::max(source.vertices.size(), target.vertices.size()));
-    mo.on_stage = [&](const std::string& name) { stage("match: " + name); };
-    // A level surface must carry the samples: fewer vertices than this and it is a speck.
-    const std::size_t minVertices = kVerticesPerSample * std::size_t(mo.samples);
-    MatchOptions surfaceOptions = mo; // level surfaces: only their samples are carried over
-    surfaceOptions.full_resolution_dense = false;
+/// The paper's method, the seed of the refinement, as its named stages: the fields and level
+/// tables of each side (sweeps), the comparable levels (or the input meshes as they are), the
+/// sparse match, the anchors on the input meshes, the dense fit. Every path ends in the same
+/// two last stages; matchShapes() adds the refinement.
+class Seed {
+public:
+    Seed(const Mesh& source, const Mesh& target, const MethodOptions& options, SweepCache* cache)
+        : source_(source), target_(target), options_(options), store_(cache ? *cache : local_) {
+        mo_ = options.match;
+        if (mo_.samples <= 0) mo_.samples = defaultSampleCount(std::max(source.vertices.size(), target.vertices.size()));
+        mo_.dense_anchors = options.dense.anchors; // one dense fit on every path
+        mo_.on_stage = [this](const std::string& name) { stage("match: " + name); };
+        // A level surface must carry the samples: fewer vertices than this and it is a speck.
+        minVertices_ = kVerticesPerSample * std::size_t(mo_.samples);
+        surfaceOptions_ = mo_; // level surfaces: only their samples are carried over
+        surfaceOptions_.full_resolution_dense = false;
+    }
 
-    const auto sweepsOn = [&](Side side) {
+    MethodResult run() {
+        const Path path = comparableLevels();
+        if (path == Path::None) return std::move(r_);
+        if (path == Path::AsTheyAre)
+            sparseMatchOfInputs();
+        else
+            sparseMatchOfLevels();
+        anchorsOnInputs();
+        denseFit();
+        return std::move(r_);
+    }
+
+private:
+    enum class Path { None, AsTheyAre, Levels };
+    using Pair = std::pair<ShapeSweep, ShapeSweep>;
+
+    void stage(const std::string& name) const {
+        throwIfCancelled(options_.cancel);
+        if (options_.on_stage) options_.on_stage(name);
+    }
+
+    /// Sweeps: both shapes' fields on one side with their first levels (the result keeps the
+    /// fields' figures, not their grids).
+    Pair sweeps(Side side) {
         stage(std::string(side == Side::Inner ? "inner" : "outer") + " fields");
         const auto start = Clock::now();
         ShapeSweep a, b;
         for (int k = 0; k < 2; ++k) try {
-                (k == 0 ? a : b) = store.get(k == 0 ? source : target, side, options);
+                (k == 0 ? a : b) = store_.get(k == 0 ? source_ : target_, side, options_);
             } catch (const ShapeError&) {
                 throw;
             } catch (const InputError& e) {
                 throw ShapeError(k, e.what());
             }
-        addSeconds(r.seconds, std::string(side == Side::Inner ? "inner" : "outer") + " fields", since(start));
+        addSeconds(r_.seconds, std::string(side == Side::Inner ? "inner" : "outer") + " fields", since(start));
         for (auto [s, who] : {std::pair{&a, "source "}, std::pair{&b, "target "}}) {
             ShapeSweep kept = *s;
-            // The result keeps the field's figures, not its grids.
             auto figures = std::make_shared<Field>(*kept.field);
             figures->sdf.reset();
             figures->density.reset();
             kept.field = std::move(figures);
-            r.sweeps.push_back(std::move(kept));
-            r.sweep_names.push_back(std::string(who) + sideName(side));
+            r_.sweeps.push_back(std::move(kept));
+            r_.sweep_names.push_back(std::string(who) + sideName(side));
         }
-        return std::pair{std::move(a), std::move(b)};
-    };
+        return {std::move(a), std::move(b)};
+    }
 
-    // The input meshes as they are: the baselines, and shapes already comparable at t = 0.
-    const auto asTheyAre = [&](const std::string& side, const std::string& reason) {
-        r.found = true;
-        r.side = side;
-        r.side_reason = reason;
-        stage("match");
-        const auto start = Clock::now();
-        r.surface_match = matchMeshes(source, target, mo);
-        addSeconds(r.seconds, "match", since(start));
-        r.source_surface = source;
-        r.target_surface = target;
-        r.source_samples = r.surface_match.source_samples;
-        r.target_samples.clear();
-        for (int k : r.surface_match.sample_map) r.target_samples.push_back(r.surface_match.target_samples[std::size_t(k)]);
-        r.dense = r.surface_match.dense;
-        return r;
-    };
-    // The meshes' own genus, when it is exact: closed manifolds of one piece.
-    const auto meshGenus = [](const Mesh& m) {
-        const Topology t = analyzeTopology(m);
-        return t.closed_manifold && t.components == 1 ? t.genus : -1;
-    };
-    r.input_genus = {meshGenus(source), meshGenus(target)};
-    if (options.side == SideMode::None) return asTheyAre("none", "--side none: the matcher on the input meshes");
-
-    // Grows both tables of a side in step until the selection is settled: genus 0 on the inner
-    // side, the higher genus at t = 0 on the outer (no later level can do better), or until
-    // every level is known.
-    const std::size_t total = levelParameters(options.levels.step).size();
-    const auto settle = [&](Side side, std::pair<ShapeSweep, ShapeSweep>& sw) {
+    /// Grows both tables of a side in step until the selection is settled: genus 0 on the inner
+    /// side, the higher genus at t = 0 on the outer (no later level can do better), or until
+    /// every level is known.
+    LevelPair settle(Side side, Pair& sw) {
+        const std::size_t total = levelParameters(options_.levels.step).size();
         for (;;) {
-            const LevelPair p = selectLevels(sw.first.levels, sw.second.levels, side, options.levels.policy, minVertices);
-            const int best = side == Side::Inner
-                                 ? 0
-                                 : std::max(genusAtZero(sw.first.levels), genusAtZero(sw.second.levels));
+            const LevelPair p = selectLevels(sw.first.levels, sw.second.levels, side, options_.levels.policy, minVertices_);
+            const int best = side == Side::Inner ? 0 : std::max(genusAtZero(sw.first.levels), genusAtZero(sw.second.levels));
             const std::size_t have = std::min(sw.first.levels.size(), sw.second.levels.size());
             if ((p.found && p.genus == best) || have >= total) return p;
             stage(std::string(sideName(side)) + " levels " + std::to_string(have) + "-" +
                   std::to_string(std::min(total, have + kLevelChunk) - 1));
-            const auto start = Clock::now();
-            sw.first.levels = store.levels(source, side, options, have + kLevelChunk);
-            sw.second.levels = store.levels(target, side, options, have + kLevelChunk);
-            addSeconds(r.seconds, std::string(sideName(side)) + " levels", since(start));
+            grow(side, sw, have + kLevelChunk);
         }
-    };
+    }
 
-    // Voxels that glue close parts change the genus at t = 0: say so, with the voxel size.
-    const auto checkGenus = [&](const std::pair<ShapeSweep, ShapeSweep>& sw, Side side) {
+    void grow(Side side, Pair& sw, std::size_t count) {
+        const auto start = Clock::now();
+        sw.first.levels = store_.levels(source_, side, options_, count);
+        sw.second.levels = store_.levels(target_, side, options_, count);
+        addSeconds(r_.seconds, std::string(sideName(side)) + " levels", since(start));
+    }
+
+    /// Voxels that glue close parts change the genus at t = 0: say so, with the voxel size.
+    void checkGenus(const Pair& sw, Side side) {
         for (int k = 0; k < 2; ++k) {
-            const int mesh = k == 0 ? r.input_genus.source : r.input_genus.target;
+            const int mesh = k == 0 ? r_.input_genus.source : r_.input_genus.target;
             const ShapeSweep& s = k == 0 ? sw.first : sw.second;
             const int voxels = genusAtZero(s.levels);
             if (mesh < 0 || voxels == mesh) continue;
             char line[400];
-            const std::size_t count = side == Side::Inner ? options.fields.voxels : options.fields.outer_voxels;
+            const std::size_t count = side == Side::Inner ? options_.fields.voxels : options_.fields.outer_voxels;
             std::snprintf(line, sizeof line,
                           "the %s mesh has genus %d, its %s field's surface at t = 0 %s (voxel size %.3g): %s; "
                           "--%s %zu (twice the resolution) may keep them apart",
@@ -577,161 +576,227 @@ MethodResult matchSeed(const Mesh& source, const Mesh& target, const MethodOptio
                           voxels > mesh ? "close parts are glued at this voxel size"
                                         : "a thin part or a narrow gap is lost at this voxel size",
                           side == Side::Inner ? "voxels" : "outer-voxels", 8 * count);
-            r.warnings.push_back(line);
+            r_.warnings.push_back(line);
         }
-    };
-
-    std::pair<ShapeSweep, ShapeSweep> inner, outer, *chosen = nullptr;
-    Side side = Side::Inner;
-    if (options.side == SideMode::Auto || options.side == SideMode::Inner) {
-        inner = sweepsOn(Side::Inner);
-        r.source_genus_at_zero = genusAtZero(inner.first.levels);
-        r.target_genus_at_zero = genusAtZero(inner.second.levels);
-        r.inner_genus_at_zero = {r.source_genus_at_zero, r.target_genus_at_zero};
-        checkGenus(inner, Side::Inner);
-    }
-    if (options.side == SideMode::Auto) {
-        if (equalGenusAtZero(inner.first.levels, inner.second.levels)) {
-            r.source_levels = inner.first.levels;
-            r.target_levels = inner.second.levels;
-            r.levels.found = true;
-            r.levels.genus = r.source_genus_at_zero;
-            return asTheyAre("none", "at t = 0 the inner fields' surfaces both have genus " +
-                                         std::to_string(r.source_genus_at_zero) + ": matched as they are");
-        }
-        outer = sweepsOn(Side::Outer);
-        r.outer_genus_at_zero = {genusAtZero(outer.first.levels), genusAtZero(outer.second.levels)};
-        settle(Side::Outer, outer);
-        const SideChoice c = chooseSide(inner.first.levels, inner.second.levels, outer.first.levels,
-                                        outer.second.levels, options.levels.policy, minVertices);
-        side = c.side;
-        r.side_reason = c.reason;
-        chosen = side == Side::Inner ? &inner : &outer;
-        r.levels = settle(side, *chosen);
-    } else {
-        side = options.side == SideMode::Inner ? Side::Inner : Side::Outer;
-        if (side == Side::Outer) {
-            outer = sweepsOn(Side::Outer);
-            r.outer_genus_at_zero = {genusAtZero(outer.first.levels), genusAtZero(outer.second.levels)};
-        }
-        chosen = side == Side::Inner ? &inner : &outer;
-        r.levels = settle(side, *chosen);
-        r.side_reason = std::string("--side ") + sideName(side) + " given";
-    }
-    r.side = sideName(side);
-    r.source_genus_at_zero = genusAtZero(chosen->first.levels);
-    r.target_genus_at_zero = genusAtZero(chosen->second.levels);
-    r.source_levels = chosen->first.levels;
-    r.target_levels = chosen->second.levels;
-    if (!r.levels.found) {
-        r.suggestion = noLevelsAdvice(r, options, side, inner, outer, minVertices);
-        return r;
-    }
-    r.found = true;
-    if (r.levels.source == 0 && r.levels.target == 0) {
-        const LevelPair keep = r.levels;
-        const std::string reason = r.side_reason;
-        asTheyAre(r.side, reason + "; equal genus at t = 0: matched as they are");
-        r.levels = keep;
-        return r;
     }
 
-    // The levels to match: the selected pair, and with consensus (one t for both shapes) the
-    // deeper ones of the same genus every consensus_spacing.
-    std::vector<std::pair<std::size_t, std::size_t>> picks{{r.levels.source, r.levels.target}};
-    const bool consensus = options.levels.choice == LevelChoice::Consensus && options.levels.policy == LevelPolicy::Same &&
-                           r.levels.source == r.levels.target && options.levels.consensus_levels > 1;
-    if (consensus) {
-        const std::size_t stride = std::max<std::size_t>(1, std::size_t(std::lround(options.levels.consensus_spacing / options.levels.step)));
-        const std::size_t need = std::min(total, r.levels.source + stride * std::size_t(options.levels.consensus_levels - 1) + 1);
-        if (std::min(chosen->first.levels.size(), chosen->second.levels.size()) < need) {
-            stage(std::string(sideName(side)) + " levels to " + std::to_string(need - 1));
-            const auto start = Clock::now();
-            chosen->first.levels = store.levels(source, side, options, need);
-            chosen->second.levels = store.levels(target, side, options, need);
-            addSeconds(r.seconds, std::string(sideName(side)) + " levels", since(start));
-            r.source_levels = chosen->first.levels;
-            r.target_levels = chosen->second.levels;
+    /// Sweeps and the comparable levels: the side, the levels, or the input meshes as they are
+    /// (--side none, equal genus at t = 0, or levels at t = 0 on both), or none found.
+    Path comparableLevels() {
+        // The meshes' own genus, when it is exact: closed manifolds of one piece.
+        const auto meshGenus = [](const Mesh& m) {
+            const Topology t = analyzeTopology(m);
+            return t.closed_manifold && t.components == 1 ? t.genus : -1;
+        };
+        r_.input_genus = {meshGenus(source_), meshGenus(target_)};
+        if (options_.side == SideMode::None) return asTheyAre("none", "--side none: the matcher on the input meshes");
+
+        Side side = Side::Inner;
+        if (options_.side == SideMode::Auto || options_.side == SideMode::Inner) {
+            inner_ = sweeps(Side::Inner);
+            r_.source_genus_at_zero = genusAtZero(inner_.first.levels);
+            r_.target_genus_at_zero = genusAtZero(inner_.second.levels);
+            r_.inner_genus_at_zero = {r_.source_genus_at_zero, r_.target_genus_at_zero};
+            checkGenus(inner_, Side::Inner);
         }
-        const auto& A = chosen->first.levels;
-        const auto& B = chosen->second.levels;
-        for (std::size_t i = r.levels.source + stride; i < std::min(A.size(), B.size()) &&
-                                                       picks.size() < std::size_t(options.levels.consensus_levels);
-             i += stride)
-            if (A[i].manifold && B[i].manifold && A[i].genus == r.levels.genus && B[i].genus == r.levels.genus &&
-                A[i].vertices >= minVertices && B[i].vertices >= minVertices)
-                picks.emplace_back(i, i);
+        if (options_.side == SideMode::Auto) {
+            if (equalGenusAtZero(inner_.first.levels, inner_.second.levels)) {
+                r_.source_levels = inner_.first.levels;
+                r_.target_levels = inner_.second.levels;
+                r_.levels.found = true;
+                r_.levels.genus = r_.source_genus_at_zero;
+                return asTheyAre("none", "at t = 0 the inner fields' surfaces both have genus " +
+                                             std::to_string(r_.source_genus_at_zero) + ": matched as they are");
+            }
+            outer_ = sweeps(Side::Outer);
+            r_.outer_genus_at_zero = {genusAtZero(outer_.first.levels), genusAtZero(outer_.second.levels)};
+            settle(Side::Outer, outer_);
+            const SideChoice c = chooseSide(inner_.first.levels, inner_.second.levels, outer_.first.levels,
+                                            outer_.second.levels, options_.levels.policy, minVertices_);
+            side = c.side;
+            r_.side_reason = c.reason;
+            chosen_ = side == Side::Inner ? &inner_ : &outer_;
+            r_.levels = settle(side, *chosen_);
+        } else {
+            side = options_.side == SideMode::Inner ? Side::Inner : Side::Outer;
+            if (side == Side::Outer) {
+                outer_ = sweeps(Side::Outer);
+                r_.outer_genus_at_zero = {genusAtZero(outer_.first.levels), genusAtZero(outer_.second.levels)};
+            }
+            chosen_ = side == Side::Inner ? &inner_ : &outer_;
+            r_.levels = settle(side, *chosen_);
+            r_.side_reason = std::string("--side ") + sideName(side) + " given";
+        }
+        side_ = side;
+        r_.side = sideName(side);
+        r_.source_genus_at_zero = genusAtZero(chosen_->first.levels);
+        r_.target_genus_at_zero = genusAtZero(chosen_->second.levels);
+        r_.source_levels = chosen_->first.levels;
+        r_.target_levels = chosen_->second.levels;
+        if (!r_.levels.found) {
+            r_.suggestion = noLevelsAdvice(r_, options_, side, inner_, outer_, minVertices_);
+            return Path::None;
+        }
+        r_.found = true;
+        if (r_.levels.source == 0 && r_.levels.target == 0) // the levels stay in the result
+            return asTheyAre(r_.side, r_.side_reason + "; equal genus at t = 0: matched as they are");
+        return Path::Levels;
     }
 
-    std::vector<LevelTrial> trials(picks.size());
-    for (std::size_t c = 0; c < picks.size(); ++c) {
-        const std::string which = picks.size() > 1 ? " (level " + std::to_string(c + 1) + " of " +
-                                                         std::to_string(picks.size()) + ")"
-                                                   : std::string();
-        trials[c] = matchLevel(*chosen->first.field, *chosen->second.field, chosen->first.levels, chosen->second.levels,
-                               picks[c].first, picks[c].second, surfaceOptions, stage, which);
-        addSeconds(r.seconds, "extract", trials[c].extract_seconds);
-        addSeconds(r.seconds, "match", trials[c].match_seconds);
+    Path asTheyAre(const std::string& side, const std::string& reason) {
+        r_.found = true;
+        r_.side = side;
+        r_.side_reason = reason;
+        return Path::AsTheyAre;
     }
-    std::size_t pick = 0;
-    if (trials.size() > 1) {
-        r.level_choice = "consensus";
-        stage("compare the levels' maps");
+
+    /// The sparse match of the input meshes themselves (the baselines, and shapes comparable at
+    /// t = 0): the matcher's samples are on the inputs already.
+    void sparseMatchOfInputs() {
+        stage("match");
         const auto start = Clock::now();
-        for (LevelTrial& trial : trials) carryToInputs(trial, source, target);
-        // The first level's map stands unless it is the odd one out: it disagrees with the
-        // others more than kOutlier times as much as the median level does. Then the level
-        // that disagrees least takes its place (ties: the shallower).
-        const std::vector<double> spread = disagreements(trials, source, target);
-        std::size_t medoid = 0;
-        for (std::size_t c = 0; c < trials.size(); ++c) {
-            r.level_candidates.push_back({chosen->first.levels[trials[c].source].t, trials[c].match.d_iso, spread[c]});
-            if (spread[c] < spread[medoid]) medoid = c;
-        }
-        std::vector<double> others(spread.begin() + 1, spread.end());
-        std::nth_element(others.begin(), others.begin() + std::ptrdiff_t(others.size() / 2), others.end());
-        constexpr double kOutlier = 1.5;
-        if (spread[0] > kOutlier * others[others.size() / 2]) pick = medoid;
-        addSeconds(r.seconds, "consensus", since(start));
+        r_.surface_match = matchMeshes(source_, target_, mo_);
+        addSeconds(r_.seconds, "match", since(start));
+        r_.source_surface = source_;
+        r_.target_surface = target_;
+        inputs_ = true;
     }
-    LevelTrial& best = trials[pick];
-    r.levels.source = best.source;
-    r.levels.target = best.target;
-    r.levels.source_t = chosen->first.levels[best.source].t;
-    r.levels.target_t = chosen->second.levels[best.target].t;
 
-    // The paper's transfer: each matched sample goes to its closest input vertex. Two samples
-    // landing on one input vertex keep the first pair only.
-    stage("transfer");
-    auto start = Clock::now();
-    carryToInputs(best, source, target);
-    r.source_surface = std::move(best.source_surface);
-    r.target_surface = std::move(best.target_surface);
-    r.surface_match = std::move(best.match);
-    const std::vector<int>& sa = best.source_anchors;
-    const std::vector<int>& ta = best.target_anchors;
-    std::vector<char> usedS(source.vertices.size(), 0), usedT(target.vertices.size(), 0);
-    for (std::size_t k = 0; k < sa.size(); ++k) {
-        if (usedS[std::size_t(sa[k])] || usedT[std::size_t(ta[k])]) continue;
-        usedS[std::size_t(sa[k])] = usedT[std::size_t(ta[k])] = 1;
-        r.source_samples.push_back(sa[k]);
-        r.target_samples.push_back(ta[k]);
+    /// The sparse match of the comparable level surfaces: the selected pair, and with consensus
+    /// (one t for both shapes) the deeper ones of the same genus every consensus_spacing, of
+    /// which the first stands unless it is the odd one out.
+    void sparseMatchOfLevels() {
+        const LevelStageOptions& lo = options_.levels;
+        std::vector<std::pair<std::size_t, std::size_t>> picks{{r_.levels.source, r_.levels.target}};
+        const bool consensus = lo.choice == LevelChoice::Consensus && lo.policy == LevelPolicy::Same &&
+                               r_.levels.source == r_.levels.target && lo.consensus_levels > 1;
+        if (consensus) {
+            const std::size_t total = levelParameters(lo.step).size();
+            const std::size_t stride = std::max<std::size_t>(1, std::size_t(std::lround(lo.consensus_spacing / lo.step)));
+            const std::size_t need = std::min(total, r_.levels.source + stride * std::size_t(lo.consensus_levels - 1) + 1);
+            if (std::min(chosen_->first.levels.size(), chosen_->second.levels.size()) < need) {
+                stage(std::string(sideName(side_)) + " levels to " + std::to_string(need - 1));
+                grow(side_, *chosen_, need);
+                r_.source_levels = chosen_->first.levels;
+                r_.target_levels = chosen_->second.levels;
+            }
+            const auto& A = chosen_->first.levels;
+            const auto& B = chosen_->second.levels;
+            for (std::size_t i = r_.levels.source + stride;
+                 i < std::min(A.size(), B.size()) && picks.size() < std::size_t(lo.consensus_levels); i += stride)
+                if (A[i].manifold && B[i].manifold && A[i].genus == r_.levels.genus && B[i].genus == r_.levels.genus &&
+                    A[i].vertices >= minVertices_ && B[i].vertices >= minVertices_)
+                    picks.emplace_back(i, i);
+        }
+
+        trials_.resize(picks.size());
+        for (std::size_t c = 0; c < picks.size(); ++c) {
+            const std::string which = picks.size() > 1 ? " (level " + std::to_string(c + 1) + " of " +
+                                                             std::to_string(picks.size()) + ")"
+                                                       : std::string();
+            trials_[c] = matchLevel(*chosen_->first.field, *chosen_->second.field, chosen_->first.levels,
+                                    chosen_->second.levels, picks[c].first, picks[c].second, surfaceOptions_,
+                                    [this](const std::string& name) { stage(name); }, which);
+            addSeconds(r_.seconds, "extract", trials_[c].extract_seconds);
+            addSeconds(r_.seconds, "match", trials_[c].match_seconds);
+        }
+        pick_ = 0;
+        if (trials_.size() > 1) {
+            r_.level_choice = "consensus";
+            stage("compare the levels' maps");
+            const auto start = Clock::now();
+            for (LevelTrial& trial : trials_) carryToInputs(trial, source_, target_);
+            // The first level's map stands unless it is the odd one out: it disagrees with the
+            // others more than kOutlier times as much as the median level does. Then the level
+            // that disagrees least takes its place (ties: the shallower).
+            const std::vector<double> spread = disagreements(trials_, source_, target_);
+            std::size_t medoid = 0;
+            for (std::size_t c = 0; c < trials_.size(); ++c) {
+                r_.level_candidates.push_back(
+                    {chosen_->first.levels[trials_[c].source].t, trials_[c].match.d_iso, spread[c]});
+                if (spread[c] < spread[medoid]) medoid = c;
+            }
+            std::vector<double> others(spread.begin() + 1, spread.end());
+            std::nth_element(others.begin(), others.begin() + std::ptrdiff_t(others.size() / 2), others.end());
+            constexpr double kOutlier = 1.5;
+            if (spread[0] > kOutlier * others[others.size() / 2]) pick_ = medoid;
+            addSeconds(r_.seconds, "consensus", since(start));
+        }
+        const LevelTrial& best = trials_[pick_];
+        r_.levels.source = best.source;
+        r_.levels.target = best.target;
+        r_.levels.source_t = chosen_->first.levels[best.source].t;
+        r_.levels.target_t = chosen_->second.levels[best.target].t;
     }
-    DenseMapOptions dense;
-    dense.anchors = options.dense.anchors;
-    r.dense = denseMapFromAnchors(source, target, r.source_samples, r.target_samples, dense,
-                                  options.dense.refinements)
-                  .dense;
-    addSeconds(r.seconds, "transfer", since(start));
-    return r;
-}
+
+    /// The sparse map on the input meshes. Matched as they are: the matcher's sample pairs.
+    /// Matched on levels: the paper's transfer, each matched sample to its closest input vertex;
+    /// two samples landing on one input vertex keep the first pair only.
+    void anchorsOnInputs() {
+        if (inputs_) {
+            r_.source_samples = r_.surface_match.source_samples;
+            r_.target_samples.clear();
+            for (int k : r_.surface_match.sample_map)
+                r_.target_samples.push_back(r_.surface_match.target_samples[std::size_t(k)]);
+            return;
+        }
+        stage("transfer");
+        transferStart_ = Clock::now();
+        LevelTrial& best = trials_[pick_];
+        carryToInputs(best, source_, target_);
+        r_.source_surface = std::move(best.source_surface);
+        r_.target_surface = std::move(best.target_surface);
+        r_.surface_match = std::move(best.match);
+        const std::vector<int>& sa = best.source_anchors;
+        const std::vector<int>& ta = best.target_anchors;
+        std::vector<char> usedS(source_.vertices.size(), 0), usedT(target_.vertices.size(), 0);
+        for (std::size_t k = 0; k < sa.size(); ++k) {
+            if (usedS[std::size_t(sa[k])] || usedT[std::size_t(ta[k])]) continue;
+            usedS[std::size_t(sa[k])] = usedT[std::size_t(ta[k])] = 1;
+            r_.source_samples.push_back(sa[k]);
+            r_.target_samples.push_back(ta[k]);
+        }
+    }
+
+    /// The dense map on the inputs, fitted from the anchors with DenseStageOptions. Matched as
+    /// they are, the matcher made that fit already, at full resolution (matchMeshes: from its
+    /// samples, with the moved-anchor refit on meshes it matched undecimated).
+    void denseFit() {
+        if (inputs_) {
+            r_.dense = r_.surface_match.dense;
+            return;
+        }
+        DenseMapOptions dense;
+        dense.anchors = options_.dense.anchors;
+        r_.dense = denseMapFromAnchors(source_, target_, r_.source_samples, r_.target_samples, dense,
+                                       options_.dense.refinements)
+                       .dense;
+        addSeconds(r_.seconds, "transfer", since(transferStart_));
+    }
+
+    const Mesh& source_;
+    const Mesh& target_;
+    const MethodOptions& options_;
+    SweepCache local_;
+    SweepCache& store_;
+    MatchOptions mo_, surfaceOptions_;
+    std::size_t minVertices_ = 0;
+    MethodResult r_;
+    Pair inner_, outer_;
+    Pair* chosen_ = nullptr;
+    Side side_ = Side::Inner;
+    bool inputs_ = false;           ///< the sparse match was of the input meshes
+    std::vector<LevelTrial> trials_;
+    std::size_t pick_ = 0;
+    Clock::time_point transferStart_;
+};
 } // namespace
 
 MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOptions& options, SweepCache* cache) {
     for (const auto& [a, b] : options.landmarks)
         if (a < 0 || b < 0 || std::size_t(a) >= source.vertices.size() || std::size_t(b) >= target.vertices.size())
             throw InputError("a landmark vertex is out of range");
-    MethodResult r = matchSeed(source, target, options, cache);
+    MethodResult r = Seed(source, target, options, cache).run();
     if (!r.found || options.refine.method == RefineMethod::None) return r;
     throwIfCancelled(options.cancel);
     if (options.on_stage) options.on_stage("refine");
