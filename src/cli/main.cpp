@@ -60,7 +60,9 @@ struct LevelsArgs {
 struct MatchArgs {
     std::string source, target, output, side = "auto", distance = "geodesic", cache, levelPolicy = "same", levelChoice = "first", outDir;
     std::string refine = "shells", landmarks;
-    int samples = 0, eigenpairs = 100, verticesPerSample = 40, consensusLevels = 8;
+    // The library's defaults (the option structs of method.h).
+    int samples = MatchOptions{}.samples, eigenpairs = MatchOptions{}.eigenpairs,
+        verticesPerSample = MatchOptions{}.vertices_per_sample, consensusLevels = LevelStageOptions{}.consensus_levels;
     long long voxels = (long long)defaults::voxels, outerVoxels = (long long)defaults::outer_voxels;
     double padding = defaults::padding, maxMemoryGB = 0.0;
 };
@@ -185,7 +187,8 @@ void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
                     "genus 0.04 apart, and replace the first by the one the others agree with most when the first's "
                     "map is the odd one out (same level policy only)")
         ->check(CLI::IsMember({"first", "consensus"}));
-    cmd->add_option("--consensus-levels", m.consensusLevels, "consensus: levels matched at most, the first included (default 8)")
+    cmd->add_option("--consensus-levels", m.consensusLevels, "consensus: levels matched at most, the first included" +
+                        byDefault(LevelStageOptions{}.consensus_levels))
         ->check(CLI::Range(2, 50));
     cmd->add_option("--voxels", m.voxels, "inner fields: interior voxels" + byDefault(double(defaults::voxels)))
         ->transform(wholeNumber(1000LL, 2000000000LL));
@@ -200,13 +203,14 @@ void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
         ->check(CLI::IsMember({"geodesic", "biharmonic"}));
     cmd->add_option("--samples", m.samples, "samples per surface (default: 80 up to 12.5K vertices, 280 from 20K)")
         ->check(CLI::Range(3, 5000));
-    cmd->add_option("--eigenpairs", m.eigenpairs, "biharmonic: eigenpairs used (default 100)")->check(CLI::Range(1, 1000));
+    cmd->add_option("--eigenpairs", m.eigenpairs, "biharmonic: eigenpairs used" + byDefault(MatchOptions{}.eigenpairs))->check(CLI::Range(1, 1000));
     cmd->add_option("--refine", m.refine,
                     "shells (default): refine the method's map on the input meshes by smooth shells; none: the "
                     "paper's map as published")
         ->check(CLI::IsMember({"shells", "none"}));
     cmd->add_option("--vertices-per-sample", m.verticesPerSample,
-                      "meshes over 2.5x this many vertices per sample are matched decimated to it (default 40; 0: never)")
+                      "meshes over 2.5x this many vertices per sample are matched decimated to it (0: never)" +
+                        byDefault(MatchOptions{}.vertices_per_sample))
         ->check(CLI::Range(0, 100000));
 }
 
