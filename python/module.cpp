@@ -327,16 +327,16 @@ PYBIND11_MODULE(_topomatch, m) {
     m.def("defaults", [] {
         const MethodOptions o;
         py::dict d;
-        d["side"] = "auto";
-        d["level_policy"] = o.levels.policy == LevelPolicy::Same ? "same" : "any";
-        d["level_choice"] = o.levels.choice == LevelChoice::First ? "first" : "consensus";
+        d["side"] = sideModeName(o.side);
+        d["level_policy"] = levelPolicyName(o.levels.policy);
+        d["level_choice"] = levelChoiceName(o.levels.choice);
         d["consensus_levels"] = o.levels.consensus_levels;
         d["voxels"] = o.fields.voxels;
         d["outer_voxels"] = o.fields.outer_voxels;
         d["padding"] = o.fields.padding;
         d["tolerance"] = o.fields.tolerance;
         d["step"] = o.levels.step;
-        d["distance"] = o.match.distance == DistanceKind::Geodesic ? "geodesic" : "biharmonic";
+        d["distance"] = distanceName(o.match.distance);
         d["samples"] = o.match.samples;
         d["eigenpairs"] = o.match.eigenpairs;
         d["vertices_per_sample"] = o.match.vertices_per_sample;

@@ -554,6 +554,8 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
 
 } // namespace
 
+const char* distanceName(DistanceKind kind) { return kind == DistanceKind::Geodesic ? "geodesic" : "biharmonic"; }
+
 Match matchMeshes(const Mesh& source, const Mesh& target, const MatchOptions& options) {
     check(source, "source");
     check(target, "target");

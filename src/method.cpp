@@ -34,6 +34,11 @@ SideMode parseSideMode(const std::string& name) {
     throw InputError("--side " + name + ": expected auto, inner, outer or none");
 }
 
+const char* sideModeName(SideMode mode) {
+    static const char* const names[] = {"auto", "inner", "outer", "none"};
+    return names[int(mode)];
+}
+
 std::string fieldOptionsText(Side side, const MethodOptions& o) {
     // Unchanged since the cache's v2 format: caches made before stay valid.
     char buf[200];
@@ -58,8 +63,7 @@ std::string optionsText(const MethodOptions& o) {
         if (std::strtod(buf, nullptr) != x) std::snprintf(buf, sizeof buf, "%.17g", x);
         word(name, buf);
     };
-    static const char* const sides[] = {"auto", "inner", "outer", "none"};
-    word("side", sides[int(o.side)]);
+    word("side", sideModeName(o.side));
     // fields
     number("voxels", double(o.fields.voxels));
     number("outer_voxels", double(o.fields.outer_voxels));
@@ -67,14 +71,14 @@ std::string optionsText(const MethodOptions& o) {
     number("tolerance", o.fields.tolerance);
     // levels
     number("step", o.levels.step);
-    word("level_policy", o.levels.policy == LevelPolicy::Same ? "same" : "any");
-    word("level_choice", o.levels.choice == LevelChoice::First ? "first" : "consensus");
+    word("level_policy", levelPolicyName(o.levels.policy));
+    word("level_choice", levelChoiceName(o.levels.choice));
     number("consensus_levels", o.levels.consensus_levels);
     number("consensus_spacing", o.levels.consensus_spacing);
     // sparse match (its own dense-fit options are the dense stage's in the method)
     const MatchOptions& m = o.match;
     number("samples", m.samples);
-    word("distance", m.distance == DistanceKind::Geodesic ? "geodesic" : "biharmonic");
+    word("distance", distanceName(m.distance));
     number("eigenpairs", m.eigenpairs);
     number("em_iterations", m.max_iterations);
     number("orientation", m.orientation ? 1 : 0);
@@ -111,11 +115,12 @@ std::string optionsText(const MethodOptions& o) {
             word("only_starts", starts);
         }
     }
-    if (!o.landmarks.empty()) { // counted and hashed (FNV-1a over the pairs)
-        std::uint64_t hash = 1469598103934665603ull;
-        for (const auto& [a, b] : o.landmarks)
-            for (std::int64_t x : {std::int64_t(a), std::int64_t(b)})
-                for (int k = 0; k < 8; ++k) hash = (hash ^ std::uint64_t((x >> (8 * k)) & 0xff)) * 1099511628211ull;
+    if (!o.landmarks.empty()) { // counted and hashed
+        std::uint64_t hash = fnv1a(nullptr, 0);
+        for (const auto& [a, b] : o.landmarks) {
+            const std::int32_t pair[2] = {a, b};
+            hash = fnv1a(pair, sizeof pair, hash);
+        }
         char buf[64];
         std::snprintf(buf, sizeof buf, "%zu:%016llx", o.landmarks.size(), (unsigned long long)hash);
         word("landmarks", buf);
@@ -341,6 +346,8 @@ void addSeconds(std::vector<std::pair<std::string, double>>& seconds, const std:
     seconds.emplace_back(stage, s);
 }
 } // namespace
+
+const char* levelChoiceName(LevelChoice choice) { return choice == LevelChoice::First ? "first" : "consensus"; }
 
 LevelChoice parseLevelChoice(const std::string& name) {
     if (name == "first") return LevelChoice::First;

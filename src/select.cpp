@@ -14,6 +14,8 @@ LevelPolicy parseLevelPolicy(const std::string& name) {
     throw InputError("--level-policy " + name + ": expected same or any");
 }
 
+const char* levelPolicyName(LevelPolicy policy) { return policy == LevelPolicy::Same ? "same" : "any"; }
+
 int genusAtZero(const std::vector<LevelInfo>& levels) {
     return !levels.empty() && levels.front().manifold ? levels.front().genus : -1;
 }

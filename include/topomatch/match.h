@@ -33,6 +33,9 @@ namespace topomatch {
 
 enum class DistanceKind { Geodesic, Biharmonic };
 
+/// "geodesic" or "biharmonic".
+const char* distanceName(DistanceKind kind);
+
 struct MatchOptions {
     int samples = 0;                 ///< 0: the paper's count for the larger mesh
     DistanceKind distance = DistanceKind::Geodesic;

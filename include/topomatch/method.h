@@ -62,9 +62,11 @@ struct ShapeError : InputError {
 
 /// "first"/"consensus" → LevelChoice; throws InputError otherwise.
 LevelChoice parseLevelChoice(const std::string& name);
+const char* levelChoiceName(LevelChoice choice);
 
 /// "auto"/"inner"/"outer"/"none" → SideMode; throws InputError otherwise.
 SideMode parseSideMode(const std::string& name);
+const char* sideModeName(SideMode mode);
 
 /// The fields of both sides (voxelize.h, field.h): what a shape's field depends on.
 struct FieldStageOptions {

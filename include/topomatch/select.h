@@ -33,6 +33,7 @@ enum class LevelPolicy { Same, Any };
 
 /// "same"/"any" → LevelPolicy; throws InputError otherwise.
 LevelPolicy parseLevelPolicy(const std::string& name);
+const char* levelPolicyName(LevelPolicy policy);
 
 struct LevelPair {
     bool found = false;

@@ -58,9 +58,11 @@ struct LevelsArgs {
 };
 
 struct MatchArgs {
-    std::string source, target, output, side = "auto", distance = "geodesic", cache, levelPolicy = "same", levelChoice = "first", outDir;
-    std::string refine = "shells", landmarks;
+    std::string source, target, output, cache, outDir, landmarks;
     // The library's defaults (the option structs of method.h).
+    std::string side = sideModeName(MethodOptions{}.side), distance = distanceName(MatchOptions{}.distance),
+                levelPolicy = levelPolicyName(LevelStageOptions{}.policy),
+                levelChoice = levelChoiceName(LevelStageOptions{}.choice), refine = refineMethodName(RefineOptions{}.method);
     int samples = MatchOptions{}.samples, eigenpairs = MatchOptions{}.eigenpairs,
         verticesPerSample = MatchOptions{}.vertices_per_sample, consensusLevels = LevelStageOptions{}.consensus_levels;
     long long voxels = (long long)defaults::voxels, outerVoxels = (long long)defaults::outer_voxels;
