@@ -263,6 +263,8 @@ py::dict fieldMetadata(const Field& f) {
     d["rho"] = f.rho;
     d["vmax"] = f.vmax;
     d["voxel_size"] = f.voxel_size;
+    const Eigen::Vector3d o = fieldOrigin(f);
+    d["origin"] = py::make_tuple(o.x(), o.y(), o.z());
     d["unit"] = f.unit;
     d["active_voxels"] = f.active_voxels;
     return d;

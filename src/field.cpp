@@ -884,6 +884,12 @@ Field solveField(const Voxelization& vox, const FieldOptions& opt) {
     return f;
 }
 
+Eigen::Vector3d fieldOrigin(const Field& field) {
+    if (!field.sdf) return Eigen::Vector3d::Zero();
+    const openvdb::Vec3d o = field.sdf->transform().indexToWorld(openvdb::Vec3d(0.0, 0.0, 0.0));
+    return Eigen::Vector3d(o.x(), o.y(), o.z()) * field.unit;
+}
+
 void writeField(const std::string& path, const Field& field) {
     openvdb::initialize();
     // Shallow copies (the trees shared) to carry this file's names and metadata.

@@ -60,6 +60,10 @@ struct Field {
     openvdb::FloatGrid::Ptr density;///< v on the domain voxels, background 0, GRID_FOG_VOLUME
 };
 
+/// World position of the centre of voxel (0, 0, 0) of the field's grids: voxel ijk lies at
+/// origin + voxel_size × ijk. voxelize() puts it at the centre of the mesh's bounding box.
+Eigen::Vector3d fieldOrigin(const Field& field);
+
 /// Solves the field on one side of the voxelized shape.
 Field solveField(const Voxelization& vox, const FieldOptions& options = {});
 

@@ -103,9 +103,10 @@ def field(V, F, *, side=_D["field_side"], voxels=_D["field_voxels"], voxel_size=
           tolerance=_D["field_tolerance"], solver="multigrid", max_memory=0.0, progress=None):
     """The deflation (inner) or inflation (outer) field of a mesh, as `topomatch field`.
 
-    Returns a Field: .metadata (side, rho, vmax, voxel_size, unit, active_voxels), .report (the
-    figures of `field --json`), .density() and .sdf() (each an (n, 3) int array of active voxel
-    index coordinates and an (n,) float array of values; world position = index * voxel_size),
+    Returns a Field: .metadata (side, rho, vmax, voxel_size, origin, unit, active_voxels), .report
+    (the figures of `field --json`), .density() and .sdf() (each an (n, 3) int array of active
+    voxel index coordinates and an (n,) float array of values; world position = origin + index *
+    voxel_size),
     .write(path) (a .vdb file, as the command writes it). progress(stage, iteration, residual).
     """
     V, F = _mesh(V, F, "mesh")

@@ -163,6 +163,8 @@ Json fieldReport(const Field& f, const Voxelization& vox) {
     Json j;
     j["side"] = sideName(f.side);
     j["voxel_size"] = f.voxel_size;
+    const Eigen::Vector3d origin = fieldOrigin(f);
+    j["origin"] = {origin.x(), origin.y(), origin.z()}; // world position of voxel (0, 0, 0)
     j["unit"] = f.unit;
     j["active_voxels"] = f.active_voxels;
     j["interior_voxels"] = vox.interior_voxels;

@@ -46,7 +46,7 @@ def test_ball_field_matches_the_closed_form():
     assert abs(m["vmax"] - (1.0 - 1.0 / math.sinh(1.0))) < 0.004  # 0.14908
     ijk, v = f.density()
     assert len(v) == m["active_voxels"]
-    r = np.linalg.norm(ijk * m["voxel_size"], axis=1)  # world position = index * voxel size
+    r = np.linalg.norm(np.asarray(m["origin"]) + ijk * m["voxel_size"], axis=1)  # world position
     inside = (r > 1e-9) & (r < 0.9)
     rho = m["rho"]
     exact = 1.0 - (1.0 / r[inside]) * np.sinh(r[inside] / rho) / np.sinh(1.0 / rho)
