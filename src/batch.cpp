@@ -52,8 +52,9 @@ std::string stem(const std::string& p) { return fs::path(p).stem().string(); }
 /// Everything a pair's result depends on, as text: a record made under other options or from
 /// other input files is not resumed.
 std::string fingerprint(const BatchPair& p, const MethodOptions& o, std::size_t evalVertices) {
-    // v2: every option, by method.h's canonical text (v1 records left some out: they are redone).
-    return "v2 " + optionsText(o) + " source=" + fileDigest(p.source) + " target=" + fileDigest(p.target) +
+    // Every option, by method.h's canonical text (v1 records left some out). v3: the fields of
+    // 2026-12-18 (see fieldOptionsText); v2 records were made from the fields before.
+    return "v3 " + optionsText(o) + " source=" + fileDigest(p.source) + " target=" + fileDigest(p.target) +
            " truth=" + p.truth + " eval_vertices=" + std::to_string(evalVertices);
 }
 

@@ -40,13 +40,14 @@ const char* sideModeName(SideMode mode) {
 }
 
 std::string fieldOptionsText(Side side, const MethodOptions& o) {
-    // Unchanged since the cache's v2 format: caches made before stay valid.
+    // v3: the level set's third voxel by widenBand (2026-12-18); a v2 cache holds OpenVDB's,
+    // which differs in a few voxels near the band's edge, and is not reused.
     char buf[200];
     if (side == Side::Inner)
-        std::snprintf(buf, sizeof buf, "v2 inner voxels=%zu tol=%.3g step=%.6g", o.fields.voxels, o.fields.tolerance,
+        std::snprintf(buf, sizeof buf, "v3 inner voxels=%zu tol=%.3g step=%.6g", o.fields.voxels, o.fields.tolerance,
                       o.levels.step);
     else
-        std::snprintf(buf, sizeof buf, "v2 outer box_voxels=%zu padding=%.6g tol=%.3g step=%.6g",
+        std::snprintf(buf, sizeof buf, "v3 outer box_voxels=%zu padding=%.6g tol=%.3g step=%.6g",
                       o.fields.outer_voxels, o.fields.padding, o.fields.tolerance, o.levels.step);
     return buf;
 }

@@ -4,8 +4,11 @@
 #include "huge_vector.h"
 
 #include <nanoflann.hpp>
+#include <openvdb/tools/ChangeBackground.h>
 #include <openvdb/tools/LevelSetUtil.h>
 #include <openvdb/tools/MeshToVolume.h>
+#include <openvdb/tools/Morphology.h>
+#include <openvdb/tools/Prune.h>
 #include <openvdb/tree/LeafManager.h>
 
 #include <tbb/blocked_range.h>
@@ -15,8 +18,13 @@
 #include <algorithm>
 
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <memory>
 #include <cstdio>
 #include <limits>
+#include <utility>
+#include <vector>
 
 namespace topomatch {
 namespace {
@@ -41,12 +49,237 @@ Soup soup(const Mesh& mesh, const Eigen::Vector3d& origin) {
     return s;
 }
 
-/// The narrow-band level set: `band` voxels of true distance on each side of the surface, the
-/// inside found by OpenVDB's sign flood fill (inactive values −background there).
+using TriangleAdapter = openvdb::tools::QuadAndTriangleDataAdapter<openvdb::Vec3s, openvdb::Vec3I>;
+using FloatLeaf = openvdb::FloatTree::LeafNodeType;
+using IndexLeaf = openvdb::Int32Tree::LeafNodeType;
+using MaskLeaf = openvdb::BoolTree::LeafNodeType;
+
+/// The mesh in index space as the widening reads it: OpenVDB's adapter, and each triangle's
+/// bounding sphere about its centroid (its distance minus the radius bounds the triangle's
+/// distance from below).
+struct IndexMesh {
+    const TriangleAdapter* mesh;
+    std::vector<openvdb::Vec4d> spheres; // centre, radius
+    explicit IndexMesh(const TriangleAdapter& m) : mesh(&m), spheres(m.polygonCount()) {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, spheres.size()), [&](const auto& r) {
+            openvdb::Vec3d p[3];
+            for (std::size_t t = r.begin(); t < r.end(); ++t) {
+                for (std::size_t k = 0; k < 3; ++k) mesh->getIndexSpacePoint(t, k, p[k]);
+                const openvdb::Vec3d c = (p[0] + p[1] + p[2]) / 3.0;
+                const double r2 = std::max({(p[0] - c).lengthSqr(), (p[1] - c).lengthSqr(), (p[2] - c).lengthSqr()});
+                spheres[t] = openvdb::Vec4d(c.x(), c.y(), c.z(), std::sqrt(r2));
+            }
+        });
+    }
+    /// A triangle number (the mesher's index grid holds −1 where it recorded none).
+    bool valid(std::int32_t t) const { return t >= 0 && std::size_t(t) < spheres.size(); }
+    /// Squared index-space distance from voxel centre ijk to triangle t, computed as OpenVDB's
+    /// mesher computes it (its closest point, the same corner order), so equal inputs give equal bits.
+    double squared(std::int32_t t, const openvdb::Coord& ijk) const {
+        openvdb::Vec3d a, b, c, uvw;
+        const openvdb::Vec3d p(ijk.x(), ijk.y(), ijk.z());
+        mesh->getIndexSpacePoint(std::size_t(t), 0, a);
+        mesh->getIndexSpacePoint(std::size_t(t), 1, b);
+        mesh->getIndexSpacePoint(std::size_t(t), 2, c);
+        return (p - openvdb::math::closestPointOnTriangleToPoint(a, c, b, p, uvw)).lengthSqr();
+    }
+    /// A lower bound of the distance from voxel centre ijk to triangle t.
+    double below(std::int32_t t, const openvdb::Coord& ijk) const {
+        const openvdb::Vec4d& s = spheres[std::size_t(t)];
+        const openvdb::Vec3d d(s[0] - ijk.x(), s[1] - ijk.y(), s[2] - ijk.z());
+        return d.length() - s[3];
+    }
+};
+
+/// The nearest triangles of the band's voxels around one 8³ leaf (10³: the leaf and one voxel of
+/// halo), copied out of the trees once per leaf; −1 where a voxel is not in the band.
+struct Halo {
+    std::int32_t t[10][10][10];
+    void gather(const openvdb::tree::ValueAccessor<const openvdb::FloatTree>& dist,
+                const openvdb::tree::ValueAccessor<const openvdb::Int32Tree>& index, const openvdb::Coord& origin) {
+        std::fill(&t[0][0][0], &t[0][0][0] + 1000, -1);
+        // Along one axis, the halo coordinates (0..9) that the leaf at offset d (−1, 0, 1) covers.
+        const auto span = [](int d, int& lo, int& hi) {
+            lo = d < 0 ? 0 : d > 0 ? 9 : 1;
+            hi = d < 0 ? 0 : d > 0 ? 9 : 8;
+        };
+        for (int dx = -1; dx <= 1; ++dx)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dz = -1; dz <= 1; ++dz) {
+                    const openvdb::Coord o = origin.offsetBy(8 * dx, 8 * dy, 8 * dz);
+                    const FloatLeaf* band = dist.probeConstLeaf(o);
+                    const IndexLeaf* nearest = band ? index.probeConstLeaf(o) : nullptr;
+                    if (!nearest) continue;
+                    int x0, x1, y0, y1, z0, z1;
+                    span(dx, x0, x1), span(dy, y0, y1), span(dz, z0, z1);
+                    for (int x = x0; x <= x1; ++x)
+                        for (int y = y0; y <= y1; ++y)
+                            for (int z = z0; z <= z1; ++z) {
+                                const openvdb::Index n =
+                                    IndexLeaf::coordToOffset(openvdb::Coord((x + 7) & 7, (y + 7) & 7, (z + 7) & 7));
+                                if (band->isValueOn(n) && nearest->isValueOn(n)) t[x][y][z] = nearest->getValue(n);
+                            }
+                }
+    }
+};
+
+/// A voxel the widening measured: offset in its leaf, signed value, nearest triangle.
+struct Widened {
+    openvdb::Index offset;
+    float value;
+    std::int32_t triangle;
+};
+
+/// Widens the mesher's level set of half-width `narrow` (world units, 2 voxels) to `band`
+/// voxels, as OpenVDB's mesher would widen it itself, at a fraction of the cost: its own
+/// widening compares every new voxel with every triangle near the voxel's leaf. First the
+/// voxels the mesher measured and trimmed at `narrow` get their value back. Then, layer by
+/// layer, a voxel next to the band takes the nearest of its 26 neighbours' triangles (nearest
+/// bounding sphere first, stopping when no sphere can be nearer) and the sign the flood fill
+/// gave it, and joins the band when nearer than `band` voxels; only voxels that can have
+/// neighbours within the band grow the next layer. Each layer reads only the state before it,
+/// so the result does not depend on the thread count. Last, the mesher's smoothing (offset,
+/// one renormalisation step, minimum with the input; it evens out overlapping parts) runs on
+/// the whole band with OpenVDB's own operators, and the band is trimmed to `band` voxels.
+/// `index` must come from the same meshToVolume call, run with DISABLE_RENORMALIZATION.
+void widenBand(openvdb::FloatTree& dist, openvdb::Int32Tree& index, const IndexMesh& mesh, float h, float narrow,
+               int band) {
+    using openvdb::Coord;
+    const float width = float(band) * h;
+    // 1. Voxels the mesher measured and trimmed at its narrower band (|value| >= narrow).
+    {
+        std::vector<IndexLeaf*> leaves;
+        index.getNodes(leaves);
+        std::vector<std::vector<Widened>> found(leaves.size());
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size()), [&](const auto& r) {
+            openvdb::tree::ValueAccessor<const openvdb::FloatTree> d(dist);
+            for (std::size_t l = r.begin(); l < r.end(); ++l) {
+                const FloatLeaf* dleaf = d.probeConstLeaf(leaves[l]->origin());
+                for (auto it = leaves[l]->cbeginValueOn(); it; ++it) {
+                    if ((dleaf && dleaf->isValueOn(it.pos())) || !mesh.valid(*it)) continue;
+                    // The mesher's value: h·√(float d²) (mesh_to_volume_internal::TransformValues).
+                    // Below `narrow` the mesher removed it (a self-intersection): layer 1 measures it
+                    // again. Beyond the band it stays in until the last trim, as in the mesher.
+                    const float u = h * std::sqrt(float(mesh.squared(*it, it.getCoord())));
+                    if (u < narrow) continue;
+                    const bool inside = (dleaf ? dleaf->getValue(it.pos()) : d.getValue(it.getCoord())) < 0.f;
+                    found[l].push_back({it.pos(), inside ? -u : u, *it});
+                }
+            }
+        });
+        openvdb::tree::ValueAccessor<openvdb::FloatTree> d(dist);
+        for (std::size_t l = 0; l < leaves.size(); ++l)
+            for (const Widened& w : found[l]) d.setValueOn(leaves[l]->offsetToGlobalCoord(w.offset), w.value);
+    }
+    // 2. Layers outward.
+    openvdb::BoolTree front(dist, false, openvdb::TopologyCopy());
+    for (bool first = true;; first = false) {
+        openvdb::tools::dilateActiveValues(front, 1, openvdb::tools::NN_FACE_EDGE_VERTEX, openvdb::tools::IGNORE_TILES,
+                                           /*threaded=*/false);
+        // The first layer includes the voxels the mesher removed as self-intersections (in
+        // `index`, not in the band); every voxel measured is then recorded in `index`.
+        if (first) front.topologyDifference(dist);
+        else front.topologyDifference(index);
+        std::vector<MaskLeaf*> leaves;
+        front.getNodes(leaves);
+        if (leaves.empty()) break;
+        std::vector<std::vector<Widened>> found(leaves.size());
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size()), [&](const auto& r) {
+            openvdb::tree::ValueAccessor<const openvdb::FloatTree> d(dist);
+            openvdb::tree::ValueAccessor<const openvdb::Int32Tree> ix(index);
+            Halo halo;
+            std::pair<double, std::int32_t> near[27];
+            for (std::size_t l = r.begin(); l < r.end(); ++l) {
+                if (leaves[l]->isEmpty()) continue;
+                halo.gather(d, ix, leaves[l]->origin());
+                for (auto it = leaves[l]->cbeginValueOn(); it; ++it) {
+                    const Coord local = MaskLeaf::offsetToLocalCoord(it.pos()), ijk = it.getCoord();
+                    int n = 0;
+                    for (int dx = 0; dx <= 2; ++dx)
+                        for (int dy = 0; dy <= 2; ++dy)
+                            for (int dz = 0; dz <= 2; ++dz) {
+                                const std::int32_t t = halo.t[local.x() + dx][local.y() + dy][local.z() + dz];
+                                if (!mesh.valid(t) || std::any_of(near, near + n, [t](const auto& e) { return e.second == t; }))
+                                    continue;
+                                near[n++] = {mesh.below(t, ijk), t};
+                            }
+                    if (n == 0) continue;
+                    std::sort(near, near + n);
+                    double best = std::numeric_limits<double>::infinity();
+                    std::int32_t tri = -1;
+                    for (int k = 0; k < n; ++k) {
+                        const double lb = near[k].first;
+                        if (lb > 0 && lb * lb > best * (1 + 1e-12) + 1e-12) break;
+                        const double s = mesh.squared(near[k].second, ijk);
+                        if (s < best || (s == best && near[k].second < tri)) best = s, tri = near[k].second;
+                    }
+                    // The mesher's widening value: float(√d²)·h (ExpandNarrowband::computeDistance).
+                    const float u = float(std::sqrt(best)) * h;
+                    found[l].push_back({it.pos(), d.getValue(ijk) < 0.f ? -u : u, tri});
+                }
+            }
+        });
+        openvdb::BoolTree seeds(false);
+        {
+            openvdb::tree::ValueAccessor<openvdb::FloatTree> d(dist);
+            openvdb::tree::ValueAccessor<openvdb::Int32Tree> ix(index);
+            openvdb::tree::ValueAccessor<openvdb::BoolTree> next(seeds);
+            for (std::size_t l = 0; l < leaves.size(); ++l)
+                for (const Widened& w : found[l]) {
+                    const Coord ijk = leaves[l]->offsetToGlobalCoord(w.offset);
+                    ix.setValueOn(ijk, w.triangle); // measured, in the band or beyond it
+                    if (!(std::abs(w.value) < width)) continue;
+                    d.setValueOn(ijk, w.value);
+                    if (std::abs(w.value) + h < width) next.setValueOn(ijk);
+                }
+        }
+        if (seeds.empty()) break;
+        front.clear();
+        front.merge(seeds);
+    }
+    // 3. The mesher's smoothing and trimming (meshToVolume's last steps), on the whole band.
+    openvdb::tools::changeLevelSetBackground(dist, width);
+    {
+        namespace mi = openvdb::tools::mesh_to_volume_internal;
+        std::vector<FloatLeaf*> nodes;
+        dist.getNodes(nodes);
+        std::unique_ptr<float[]> buffer{new float[FloatLeaf::SIZE * nodes.size()]};
+        const float offset = float(0.8 * h);
+        const tbb::blocked_range<std::size_t> all(0, nodes.size());
+        tbb::parallel_for(all, mi::OffsetValues<openvdb::FloatTree>(nodes, -offset));
+        tbb::parallel_for(all, mi::Renormalize<openvdb::FloatTree>(dist, nodes, buffer.get(), h));
+        tbb::parallel_for(all, mi::MinCombine<openvdb::FloatTree>(nodes, buffer.get()));
+        tbb::parallel_for(all, mi::OffsetValues<openvdb::FloatTree>(nodes, offset - mi::Tolerance<float>::epsilon()));
+        tbb::parallel_for(all, mi::InactivateValues<openvdb::FloatTree>(nodes, width, width));
+    }
+    openvdb::tools::pruneLevelSet(dist);
+}
+
+/// The narrow-band level set: `band` voxels of distance on each side of the surface, the inside
+/// found by OpenVDB's sign flood fill (inactive values −background there). OpenVDB's mesher
+/// makes the first two voxels, widenBand the rest.
 openvdb::FloatGrid::Ptr levelSet(const Soup& s, const Eigen::Vector3d& origin, double h, int band) {
     auto xf = openvdb::math::Transform::createLinearTransform(h);
-    auto grid = openvdb::tools::meshToSignedDistanceField<openvdb::FloatGrid>(*xf, s.points, s.triangles, {},
-                                                                              float(band), float(band));
+    // Index-space corners, rounded to float as OpenVDB's own mesh-to-volume entry points do.
+    std::vector<openvdb::Vec3s> corners(s.points.size());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, corners.size()), [&](const auto& r) {
+        for (std::size_t i = r.begin(); i < r.end(); ++i) {
+            const openvdb::Vec3d q = xf->worldToIndex(openvdb::Vec3d(s.points[i]));
+            corners[i] = openvdb::Vec3s(float(q.x()), float(q.y()), float(q.z()));
+        }
+    });
+    const TriangleAdapter adapter(corners, s.triangles);
+    openvdb::Int32Grid nearest(openvdb::Int32(openvdb::util::INVALID_IDX));
+    openvdb::util::NullInterrupter never;
+    openvdb::FloatGrid::Ptr grid;
+    if (band <= 2) {
+        grid = openvdb::tools::meshToVolume<openvdb::FloatGrid>(never, adapter, *xf, float(band), float(band));
+    } else {
+        // The mesher's smoothing waits for the whole band (widenBand applies it).
+        grid = openvdb::tools::meshToVolume<openvdb::FloatGrid>(never, adapter, *xf, 2.f, 2.f,
+                                                                openvdb::tools::DISABLE_RENORMALIZATION, &nearest);
+        widenBand(grid->tree(), nearest.tree(), IndexMesh(adapter), float(h), 2.f * float(h), band);
+    }
     grid->transform().postTranslate(openvdb::Vec3d(origin.x(), origin.y(), origin.z()));
     grid->setGridClass(openvdb::GRID_LEVEL_SET);
     grid->setName("sdf");
@@ -153,40 +386,71 @@ double maximalRadiusVoxels(const openvdb::BoolTree& interior, const Soup& s, dou
             for (auto it = leaf.cbeginValueOn(); it; ++it) g[at(it.getCoord())] = std::numeric_limits<float>::infinity();
         });
     }
-    // One pass along an axis: `lines` lines of `n` entries `stride` apart, line l starting at start(l).
+    // Along z first: the voxels outside are 0 and the inside infinite, so each voxel's squared
+    // distance is that to the nearest outside voxel of its line, found by two sweeps.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nx * ny, 64), [&](const auto& r) {
+        for (std::size_t l = r.begin(); l < r.end(); ++l) {
+            float* line = &g[l * nz];
+            std::ptrdiff_t last = -1; // the nearest outside voxel so far
+            for (std::size_t q = 0; q < nz; ++q) {
+                if (line[q] == 0.f) last = std::ptrdiff_t(q);
+                else if (last >= 0) line[q] = float((std::ptrdiff_t(q) - last) * (std::ptrdiff_t(q) - last));
+            }
+            last = -1;
+            for (std::size_t q = nz; q-- > 0;) {
+                if (line[q] == 0.f) last = std::ptrdiff_t(q);
+                else if (last >= 0) line[q] = std::min(line[q], float((last - std::ptrdiff_t(q)) * (last - std::ptrdiff_t(q))));
+            }
+        }
+    });
+    // Then along y and x: the lower envelope of parabolas.
     const auto pass = [&](std::size_t lines, std::size_t n, std::size_t stride, const auto& start) {
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, lines, 64), [&](const auto& r) {
             std::vector<double> f(n), d(n), z(n + 1);
             std::vector<int> v(n);
             for (std::size_t l = r.begin(); l < r.end(); ++l) {
                 const std::size_t s0 = start(l);
+                bool inside = false;
                 for (std::size_t q = 0; q < n; ++q) {
                     const float x = g[s0 + q * stride];
                     f[q] = std::isinf(x) ? inf : double(x);
+                    inside = inside || x != 0.f;
                 }
+                if (!inside) continue; // all outside: all 0
                 distanceLine(f.data(), int(n), d.data(), v.data(), z.data());
                 for (std::size_t q = 0; q < n; ++q) g[s0 + q * stride] = float(d[q]);
             }
         });
     };
-    pass(nx * ny, nz, 1, [&](std::size_t l) { return l * nz; });                                  // along z
     pass(nx * nz, ny, nz, [&](std::size_t l) { return (l / nz) * ny * nz + l % nz; });            // along y
     pass(ny * nz, nx, ny * nz, [&](std::size_t l) { return l; });                                 // along x
     // Squared distances of voxel centres are whole numbers: exact in float up to 2^24.
-    float best = 0.f;
-    for (float x : g) best = std::max(best, x);
+    const float best = tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, g.size(), 1 << 16), 0.f,
+        [&](const auto& r, float m) {
+            for (std::size_t i = r.begin(); i < r.end(); ++i) m = std::max(m, g[i]);
+            return m;
+        },
+        [](float a, float b) { return std::max(a, b); });
     const double cut = std::max(0.0, std::sqrt(double(best)) - 2.0);
+    // Only voxels with D² ≥ (cut − 1)² can pass the test below; the test itself is on D.
+    const float near = float(std::floor(std::max(0.0, cut - 1.0) * std::max(0.0, cut - 1.0)));
+    std::vector<std::vector<std::pair<openvdb::Coord, double>>> found(nx);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nx), [&](const auto& r) {
+        for (std::size_t x = r.begin(); x < r.end(); ++x)
+            for (std::size_t y = 0; y < ny; ++y)
+                for (std::size_t z = 0; z < nz; ++z) {
+                    const float g2 = g[(x * ny + y) * nz + z];
+                    if (g2 < near || g2 == 0.f) continue;
+                    const double d = std::sqrt(double(g2));
+                    if (d >= cut && d > 0.0)
+                        found[x].push_back({openvdb::Coord(lo.x() + int(x), lo.y() + int(y), lo.z() + int(z)), d});
+                }
+    });
     std::vector<openvdb::Coord> candidates;
     std::vector<double> reach;
-    for (std::size_t x = 0; x < nx; ++x)
-        for (std::size_t y = 0; y < ny; ++y)
-            for (std::size_t z = 0; z < nz; ++z) {
-                const double d = std::sqrt(double(g[(x * ny + y) * nz + z]));
-                if (d >= cut && d > 0.0) {
-                    candidates.emplace_back(lo.x() + int(x), lo.y() + int(y), lo.z() + int(z));
-                    reach.push_back(d);
-                }
-            }
+    for (const auto& row : found)
+        for (const auto& [c, d] : row) candidates.push_back(c), reach.push_back(d);
     HugeVector<float>().swap(g);
 
     // Triangles in voxel units (the grid's index space before its translation). Only those on
@@ -198,9 +462,9 @@ double maximalRadiusVoxels(const openvdb::BoolTree& interior, const Soup& s, dou
         points[i] = Eigen::Vector3d(double(s.points[i].x()), double(s.points[i].y()), double(s.points[i].z())) / h;
     const auto corner = [&](unsigned i) -> const Eigen::Vector3d& { return points[i]; };
     std::vector<char> onSurface(s.triangles.size(), 0);
-    {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, s.triangles.size(), 256), [&](const auto& r) {
         openvdb::tree::ValueAccessor<const openvdb::BoolTree> inside(interior);
-        for (std::size_t k = 0; k < s.triangles.size(); ++k) {
+        for (std::size_t k = r.begin(); k < r.end(); ++k) {
             const auto& t = s.triangles[k];
             const Eigen::Vector3d m = (corner(t.x()) + corner(t.y()) + corner(t.z())) / 3.0;
             const openvdb::Coord centre(int(std::lround(m.x())), int(std::lround(m.y())), int(std::lround(m.z())));
@@ -209,7 +473,7 @@ double maximalRadiusVoxels(const openvdb::BoolTree& interior, const Soup& s, dou
                     for (int dz = -1; dz <= 1 && !onSurface[k]; ++dz)
                         onSurface[k] = !inside.isValueOn(centre + openvdb::Coord(dx, dy, dz));
         }
-    }
+    });
     const bool any = std::find(onSurface.begin(), onSurface.end(), 1) != onSurface.end(); // else all
     std::vector<std::size_t> surface;
     std::vector<double> radius;

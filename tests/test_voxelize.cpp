@@ -37,6 +37,43 @@ TEST_CASE("voxel target and maximal radius of a ball") {
     CHECK(v.interior->activeVoxelCount() == v.interior_voxels);
 }
 
+TEST_CASE("the band's third voxel: every voxel within 3 voxels of a ball, with its distance and sign") {
+    // The mesher makes 2 voxels of band and widenBand the third: check all of them against the
+    // closed form |x| − 1 (the icosphere lies within 2e-4 of the unit sphere).
+    const Voxelization v = vox(makeSphere(1.0, 5), 100000);
+    const double h = v.voxel_size;
+    const auto acc = v.sdf->getConstAccessor();
+    const openvdb::math::Transform& xf = v.sdf->transform();
+    const int n = int(std::ceil(1.0 / h)) + 5;
+    const openvdb::Coord c0 = xf.worldToIndexCellCentered(openvdb::Vec3d(0, 0, 0));
+    std::size_t inner = 0, shell = 0, missing = 0, wrongSign = 0, beyond = 0;
+    double innerError = 0.0, shellError = 0.0;
+    for (int i = -n; i <= n; ++i)
+        for (int j = -n; j <= n; ++j)
+            for (int k = -n; k <= n; ++k) {
+                const openvdb::Coord c = c0.offsetBy(i, j, k);
+                const double d = xf.indexToWorld(c).length() - 1.0;
+                float value;
+                const bool on = acc.probeValue(c, value);
+                if (std::abs(d) < 2.9 * h && !on) ++missing;
+                if (on && std::abs(d) > 3.1 * h) ++beyond;
+                if (on && std::abs(d) > 0.05 * h && (value < 0) != (d < 0)) ++wrongSign;
+                if (!on) continue;
+                if (std::abs(d) < 2.0 * h) ++inner, innerError = std::max(innerError, std::abs(value - d) / h);
+                else ++shell, shellError = std::max(shellError, std::abs(value - d) / h);
+            }
+    MESSAGE("band: " << inner << " voxels within 2h (error up to " << innerError << " h), " << shell
+                     << " beyond (error up to " << shellError << " h)");
+    CHECK(missing == 0);
+    CHECK(beyond == 0);
+    CHECK(wrongSign == 0);
+    CHECK(shell > inner / 3); // the third voxel is there: a shell about half as thick as the first two
+    // Exact distances within two voxels (0.008 h measured); OpenVDB's smoothing of the band,
+    // which widenBand applies as the mesher would, moves the third voxel's values (0.22 h).
+    CHECK(innerError < 0.02);
+    CHECK(shellError < 0.35);
+}
+
 TEST_CASE("the maximal radius without filling the interior: a ball, a capsule and a box") {
     // The ball at the paper's size: within 0.5% of 1 (the largest distance of a voxel centre).
     const Voxelization ball = vox(makeSphere(1.0, 6), 500000);
