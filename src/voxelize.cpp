@@ -19,10 +19,9 @@
 
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
-#include <memory>
 #include <cstdio>
 #include <limits>
+#include <memory>
 #include <utility>
 #include <vector>
 
@@ -158,8 +157,8 @@ void widenBand(openvdb::FloatTree& dist, openvdb::Int32Tree& index, const IndexM
                 for (auto it = leaves[l]->cbeginValueOn(); it; ++it) {
                     if ((dleaf && dleaf->isValueOn(it.pos())) || !mesh.valid(*it)) continue;
                     // The mesher's value: h·√(float d²) (mesh_to_volume_internal::TransformValues).
-                    // Below `narrow` the mesher removed it (a self-intersection): layer 1 measures it
-                    // again. Beyond the band it stays in until the last trim, as in the mesher.
+                    // The trim turned off only |value| >= narrow; anything else is left to the layers.
+                    // Beyond the band it stays in until the last trim, as in the mesher.
                     const float u = h * std::sqrt(float(mesh.squared(*it, it.getCoord())));
                     if (u < narrow) continue;
                     const bool inside = (dleaf ? dleaf->getValue(it.pos()) : d.getValue(it.getCoord())) < 0.f;
@@ -176,8 +175,9 @@ void widenBand(openvdb::FloatTree& dist, openvdb::Int32Tree& index, const IndexM
     for (bool first = true;; first = false) {
         openvdb::tools::dilateActiveValues(front, 1, openvdb::tools::NN_FACE_EDGE_VERTEX, openvdb::tools::IGNORE_TILES,
                                            /*threaded=*/false);
-        // The first layer includes the voxels the mesher removed as self-intersections (in
-        // `index`, not in the band); every voxel measured is then recorded in `index`.
+        // The first layer: every voxel next to the band and not in it (the voxels the mesher
+        // removed as self-intersections left `index` too). Each voxel measured then goes into
+        // `index`, so later layers skip it.
         if (first) front.topologyDifference(dist);
         else front.topologyDifference(index);
         std::vector<MaskLeaf*> leaves;
