@@ -104,6 +104,8 @@ std::string optionsText(const MethodOptions& o) {
         number("spectral_weight", f.spectral_weight);
         number("spectral_dimensions", f.spectral_dimensions);
         number("smoothness", f.smoothness);
+        number("arap", f.arap ? 1 : 0);
+        number("arap_bending", f.arap_bending ? 1 : 0);
         number("anchor_weight", f.anchor_weight);
         number("anchor_fade", f.anchor_fade);
         number("seedless_starts", f.seedless_starts ? 1 : 0);
@@ -855,7 +857,7 @@ std::string describeResult(const MethodResult& r) {
         std::string start;
         for (const auto& h : r.refinement.hypotheses)
             if (h.won) start = h.name;
-        text += ", refined by smooth shells from the start '" + start + "'";
+        text += ", refined by smooth shells from the start '" + start + "' (" + r.refinement.deformation + ")";
     }
     return text;
 }

@@ -41,6 +41,7 @@ struct Shape {
     Eigen::VectorXd mass;   ///< lumped, summing to 1
     Eigen::MatrixXd phi;    ///< n×K
     Eigen::VectorXd lambda; ///< K, ascending (0 for the constants)
+    Eigen::SparseMatrix<double> L; ///< cotangent Laplacian of dec.mesh (Φᵀ L Φ = Λ)
 };
 
 Shape prepareShape(const Mesh& mesh, std::size_t maxVertices, int eigenpairs, const char* which) {
@@ -68,6 +69,7 @@ Shape prepareShape(const Mesh& mesh, std::size_t maxVertices, int eigenpairs, co
     const int K = std::max(1, std::min<int>(eigenpairs, int(n) - 3));
     // An alignment basis needs no more than six digits; the tighter default costs restarts.
     const LaplaceEigenpairs e = laplaceEigenpairs(w, K, 1e-6);
+    s.L = cotanLaplacian(w);
     // The constant, then the eigenvectors, made M-orthonormal (several components make the
     // dropped constant one of several null vectors; Gram–Schmidt keeps the span clean).
     Eigen::MatrixXd basis(n, e.vectors.cols() + 1);
@@ -134,6 +136,14 @@ void nearest(const RowMatrix& points, const RowMatrix& queries, std::vector<int>
     });
 }
 
+/// The rotation (det +1) nearest to H = U Σ Vᵀ: U D Vᵀ, D flipping the last axis if needed.
+Eigen::Matrix3d properRotation(const Eigen::Matrix3d& H) {
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+    D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+    return svd.matrixU() * D * svd.matrixV().transpose();
+}
+
 /// The rotation R (det +1) and translation t minimising Σ w |R p + t − q|².
 void weightedKabsch(const std::vector<Eigen::Vector3d>& p, const std::vector<Eigen::Vector3d>& q,
                     const std::vector<double>& w, Eigen::Matrix3d& R, Eigen::Vector3d& t) {
@@ -149,10 +159,7 @@ void weightedKabsch(const std::vector<Eigen::Vector3d>& p, const std::vector<Eig
     cq /= total;
     Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
     for (std::size_t k = 0; k < p.size(); ++k) H += w[k] * (q[k] - cq) * (p[k] - cp).transpose();
-    Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-    D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
-    R = svd.matrixU() * D * svd.matrixV().transpose();
+    R = properRotation(H);
     t = cq - R * cp;
 }
 
@@ -300,7 +307,8 @@ public:
         Eigen::MatrixXd G = Pk.transpose() * (omega.asDiagonal() * Pk);
         G.diagonal() += o_.smoothness * S_.lambda.head(k).cwiseMax(0.0);
         G.diagonal().array() += 1e-12;
-        const Eigen::MatrixXd rhs = Pk.transpose() * (goal - omega.asDiagonal() * base);
+        Eigen::MatrixXd rhs = Pk.transpose() * (goal - omega.asDiagonal() * base);
+        if (o_.arap) rhs += o_.smoothness * (Pk.transpose() * arapTerm(base, P));
         a.tau.setZero();
         a.tau.topRows(k) = G.ldlt().solve(rhs);
         const Eigen::ArrayXd lambda = S_.lambda.head(k).cwiseMax(0.0).array();
@@ -316,7 +324,65 @@ public:
             }
     }
 
+    /// ½ Σ_i Σ_j w_ij |(P_i − P_j) − R_i (B_i − B_j)|², the ARAP energy of P against B
+    /// (τᵀΛτ when every R_i is the identity).
+    double arapEnergy(const Alignment& a, int k, bool detail) const {
+        const Eigen::MatrixXd B = detail ? a.posed : Eigen::MatrixXd(S_.phi.leftCols(k) * a.coef.topRows(k));
+        const Eigen::MatrixXd P = B + S_.phi.leftCols(k) * a.tau.topRows(k);
+        const std::vector<Eigen::Matrix3d> R = rotations(B, P);
+        double e = 0.0;
+        for (Eigen::Index i = 0; i < B.rows(); ++i)
+            for (Eigen::SparseMatrix<double>::InnerIterator it(S_.L, i); it; ++it)
+                if (it.row() != i)
+                    e += -0.5 * it.value() *
+                         ((P.row(i) - P.row(it.row())).transpose() - R[std::size_t(i)] * (B.row(i) - B.row(it.row())).transpose()).squaredNorm();
+        return e;
+    }
+
 private:
+    /// b − L B of as-rigid-as-possible deformation (Sorkine & Alexa 2007) with rest shape B
+    /// and the rotations R_i that best carry B's edges at each vertex onto P's: with P = B + Φτ
+    /// the ARAP energy is τᵀΛτ − 2 τᵀΦᵀ(b − L B) + const, so only this term is added to the
+    /// Dirichlet energy's normal equations (R_i = I gives 0).
+    Eigen::MatrixXd arapTerm(const Eigen::MatrixXd& B, const Eigen::MatrixXd& P) const {
+        const Eigen::SparseMatrix<double>& L = S_.L;
+        const Eigen::Index n = B.rows();
+        const std::vector<Eigen::Matrix3d> R = rotations(B, P);
+        Eigen::MatrixXd out(n, 3);
+        tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 256), [&](const auto& r) {
+            for (Eigen::Index i = r.begin(); i < r.end(); ++i) {
+                Eigen::Vector3d b = Eigen::Vector3d::Zero();
+                for (Eigen::SparseMatrix<double>::InnerIterator it(L, i); it; ++it) {
+                    const Eigen::Index j = it.row();
+                    if (j == i) continue;
+                    const Eigen::Vector3d e = (B.row(i) - B.row(j)).transpose();
+                    b += -it.value() * (0.5 * (R[std::size_t(i)] + R[std::size_t(j)]) * e - e);
+                }
+                out.row(i) = b.transpose();
+            }
+        });
+        return out;
+    }
+
+    /// At each vertex, the rotation that best carries B's edges onto P's (positive weights).
+    std::vector<Eigen::Matrix3d> rotations(const Eigen::MatrixXd& B, const Eigen::MatrixXd& P) const {
+        const Eigen::SparseMatrix<double>& L = S_.L;
+        const Eigen::Index n = B.rows();
+        std::vector<Eigen::Matrix3d> R(std::size_t(n), Eigen::Matrix3d::Identity());
+        tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 256), [&](const auto& r) {
+            for (Eigen::Index i = r.begin(); i < r.end(); ++i) {
+                Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+                for (Eigen::SparseMatrix<double>::InnerIterator it(L, i); it; ++it) {
+                    const Eigen::Index j = it.row();
+                    if (j == i || !(-it.value() > 0.0)) continue;
+                    cov += -it.value() * (P.row(i) - P.row(j)).transpose() * (B.row(i) - B.row(j));
+                }
+                R[std::size_t(i)] = properRotation(cov);
+            }
+        });
+        return R;
+    }
+
     const Shape& S_;
     const Shape& T_;
     const std::vector<std::pair<int, int>>& anchors_; ///< in work-mesh vertices
@@ -408,17 +474,19 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         starts = std::move(kept);
     }
     // Each start through every shell and the meshes themselves; the lowest final energy wins.
-    const auto align = [&](const Shape& s, const Shape& t, const std::vector<std::pair<int, int>>& w, Alignment& a) {
-        const Aligner aligner(s, t, w, options);
-        const std::vector<int> shells = shellSchedule(options, aligner.maxShell());
+    const auto align = [&](const Shape& s, const Shape& t, const std::vector<std::pair<int, int>>& w, Alignment& a,
+                           const RefineOptions& o) {
+        const Aligner aligner(s, t, w, o);
+        const std::vector<int> shells = shellSchedule(o, aligner.maxShell());
         aligner.start(a);
         aligner.run(a, shells);
-        for (int it = 0; it < options.iterations; ++it) aligner.round(a, shells.back(), true);
+        for (int it = 0; it < o.iterations; ++it) aligner.round(a, shells.back(), true);
+        if (o.arap && o.arap_bending) a.bending = std::sqrt(o.smoothness * std::max(0.0, aligner.arapEnergy(a, shells.back(), true)));
         return shells;
     };
     // The starts are independent: aligned side by side (each on its own, so the result does not
     // depend on the thread count), listed in their order.
-    tbb::parallel_for(std::size_t(0), starts.size(), [&](std::size_t k) { align(Sc, Tc, workCoarse, starts[k]); });
+    tbb::parallel_for(std::size_t(0), starts.size(), [&](std::size_t k) { align(Sc, Tc, workCoarse, starts[k], options); });
     for (const auto& a : starts) {
         out.hypotheses.push_back({a.name, a.energy, -1.0, false});
         out.hypotheses.back().bending = a.bending;
@@ -430,21 +498,34 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     const auto total = [](const Alignment& a) { return a.energy + a.bending; };
     std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return total(starts[x]) < total(starts[y]); });
     order.resize(std::min<std::size_t>(order.size(), std::size_t(std::max(1, options.finalists))));
-    std::vector<Alignment> finalists(order.size());
-    std::vector<std::vector<int>> schedules(order.size());
-    tbb::parallel_for(std::size_t(0), order.size(), [&](std::size_t f) {
-        finalists[f] = starts[order[f]];
-        schedules[f] = align(S, T, work, finalists[f]);
+    // With `arap`, each finalist is aligned twice on the finer copies: as rigidly as possible,
+    // and with the Dirichlet energy alone. Parts glued in the source hold the ARAP deformation
+    // back where the Dirichlet energy lets the data pull them apart, while ARAP follows the
+    // turns of limbs; whichever deformation fits the target closer (lower product-space
+    // energy) is kept, and within each the finalist of least energy plus bending.
+    RefineOptions dirichlet = options;
+    dirichlet.arap = false;
+    const std::size_t models = options.arap ? 2 : 1;
+    std::vector<Alignment> finalists(order.size() * models);
+    std::vector<std::vector<int>> schedules(finalists.size());
+    tbb::parallel_for(std::size_t(0), finalists.size(), [&](std::size_t f) {
+        finalists[f] = starts[order[f / models]];
+        schedules[f] = align(S, T, work, finalists[f], f % models == 0 ? options : dirichlet);
     });
-    Alignment a;
-    std::size_t win = order.front();
-    for (std::size_t f = 0; f < order.size(); ++f) {
-        Alignment& candidate = finalists[f];
-        out.shells = schedules[f];
-        out.hypotheses[order[f]].fine_energy = candidate.energy;
-        out.hypotheses[order[f]].fine_bending = candidate.bending;
-        if (f == 0 || total(candidate) < total(a)) a = std::move(candidate), win = order[f];
-    }
+    std::size_t best[2] = {0, 1};
+    for (std::size_t m = 0; m < models; ++m)
+        for (std::size_t f = 0; f < order.size(); ++f) {
+            const std::size_t at = f * models + m;
+            auto& h = out.hypotheses[order[f]];
+            (m == 0 ? h.fine_energy : h.fine_energy_dirichlet) = finalists[at].energy;
+            (m == 0 ? h.fine_bending : h.fine_bending_dirichlet) = finalists[at].bending;
+            if (f == 0 || total(finalists[at]) < total(finalists[best[m]])) best[m] = at;
+        }
+    const std::size_t chosen = models == 2 && finalists[best[1]].energy < finalists[best[0]].energy ? best[1] : best[0];
+    const std::size_t win = order[chosen / models];
+    out.deformation = options.arap && chosen % models == 0 ? "arap" : "dirichlet";
+    out.shells = schedules[chosen];
+    Alignment a = std::move(finalists[chosen]);
     out.hypotheses[win].won = true;
     out.energy = a.energy;
     stage("finalists");

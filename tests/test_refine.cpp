@@ -1,6 +1,7 @@
 // The smooth-shell refinement: a re-posed copy of the capsule figure with its vertex order
-// known (a noisy seed and a mirrored seed refined to the truth), open meshes with several
-// components, the glued figure's parts kept, and `none` giving the seed.
+// known (a noisy seed and a mirrored seed refined to the truth, an arm raised a right angle
+// followed by the as-rigid-as-possible deformation), open meshes with several components,
+// the glued figure's parts kept, and `none` giving the seed.
 #include "topomatch/refine.h"
 
 #include "topomatch/evaluate.h"
@@ -28,13 +29,14 @@ double smoothstep(double x) {
 
 /// The free figure re-posed: the upper body bowed forward, the left arm (x < 0) raised, then
 /// turned a quarter about z and moved. Vertex v of the copy is vertex v of the figure.
-Mesh reposed(const Mesh& figure) {
+Mesh reposed(const Mesh& figure, double raise = 0.7) {
     Mesh m = figure;
     for (auto& p : m.vertices) {
-        // Left arm: about the shoulder (−0.2, 0, 1.4), outward and up, fading in from the torso.
+        // Left arm: about the shoulder (−0.2, 0, 1.4), outward and up by `raise` radians,
+        // fading in from the torso.
         const double arm = smoothstep((-p.x() - 0.18) / 0.08) * smoothstep((p.z() - 0.95) / 0.1);
         const V shoulder(-0.2, 0.0, 1.4);
-        p = shoulder + Eigen::AngleAxisd(-0.7 * arm, V::UnitY()) * (p - shoulder);
+        p = shoulder + Eigen::AngleAxisd(-raise * arm, V::UnitY()) * (p - shoulder);
         // Bow: about the x axis through the hips, growing from the waist to the shoulders.
         const double bow = 0.5 * smoothstep((p.z() - 0.9) / 0.6);
         const V hips(0.0, 0.0, 0.9);
@@ -77,7 +79,7 @@ TEST_CASE("a re-posed figure: a seed with 40% wrong anchors is refined to the tr
     CHECK(r.hypotheses.size() == 5); // the seed and four principal-axis starts
     CHECK(r.shells.front() == 6);
     CHECK(r.shells.back() == 200);
-    // Measured: seed 0.144, refined 0.011 (the start "axes --+" won; 5.5 s under a parallel load).
+    // Measured: seed 0.144, refined 0.007 (the start "axes --+" won; 0.011 before ARAP).
     CHECK(seed > 0.1);
     CHECK(refined < 0.03);
 }
@@ -102,10 +104,30 @@ TEST_CASE("a mirrored seed: the refinement finds the unmirrored map") {
     std::string won;
     for (const auto& h : r.hypotheses) won += h.won ? h.name : "";
     MESSAGE("mirrored seed " << seed << ", refined " << refined << " (start " << won << ")");
-    // Measured: seed 0.431, refined 0.011. The seed's own start ends mirrored (0.50): only the
-    // principal-axis start "axes --+" finds the truth, and wins on the fine copies' energy.
+    // Measured: seed 0.431, refined 0.007. The seed's own start ended mirrored (0.50, before
+    // ARAP): only the principal-axis start "axes --+" finds the truth, and wins on the fine
+    // copies' energy.
     CHECK(seed > 0.2);
     CHECK(refined < 0.03);
+}
+
+TEST_CASE("an arm raised by a right angle: the as-rigid-as-possible deformation follows it") {
+    const Mesh figure = readMesh(kData + "/figure_free.off");
+    const Mesh copy = reposed(figure, M_PI / 2);
+    std::vector<std::pair<int, int>> anchors; // true anchors, every 100th vertex
+    for (std::size_t v = 0; v < figure.vertices.size(); v += 100) anchors.emplace_back(int(v), int(v));
+    RefineOptions o;
+    o.seedless_starts = false;
+    const Refinement both = refineMap(figure, copy, anchors, o);
+    const double arap = identityError(figure, copy, both.dense);
+    o.arap = false;
+    const double smooth = identityError(figure, copy, refineMap(figure, copy, anchors, o).dense);
+    MESSAGE("arm raised 90 degrees: " << both.deformation << " won, " << arap << "; Dirichlet energy alone " << smooth);
+    // Measured: ARAP won (fine energy below the Dirichlet alignment's), 0.017; the Dirichlet
+    // energy alone 0.023 (it bends the arm less).
+    CHECK(both.deformation == "arap");
+    CHECK(arap < 0.02);
+    CHECK(arap < smooth);
 }
 
 TEST_CASE("open meshes with several components and unequal vertex counts") {
@@ -168,8 +190,11 @@ TEST_CASE("the method with the refinement: the glued figure's parts kept, and no
     const double arms = testutil::partAgreement(glued, free, refined.dense, true, false, LeftForearm, false, LeftUpperArm);
     const double swapped = testutil::partAgreement(glued, free, refined.dense, true, false, LeftForearm, true, LeftUpperArm);
     MESSAGE("parts: seed " << before << ", refined " << after << "; upper arms " << arms << " (other side " << swapped
-                           << ")");
-    // Measured: seed 0.744, refined 0.894; upper arms 0.824, none on the other side.
+                           << "), deformation " << refined.refinement.deformation);
+    // Measured: seed 0.744, refined 0.894; upper arms 0.824, none on the other side. The
+    // Dirichlet alignment fits closer than the ARAP one here and wins; ARAP alone gives 0.674,
+    // the glued hands holding the arms.
+    CHECK(refined.refinement.deformation == "dirichlet");
     CHECK(after > before);
     CHECK(after > 0.8);
     CHECK(swapped < 0.05);

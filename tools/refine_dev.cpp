@@ -39,9 +39,13 @@ int main(int argc, char** argv) {
         if (const char* h = std::getenv("WA")) o.anchor_weight = std::atof(h);
         if (const char* h = std::getenv("FADE")) o.anchor_fade = std::atof(h);
         if (const char* h = std::getenv("SD")) o.spectral_dimensions = std::atoi(h);
+        if (const char* h = std::getenv("ARB")) o.arap_bending = std::atoi(h) != 0;
+        if (const char* h = std::getenv("ARAP")) o.arap = std::atoi(h) != 0;
         const topomatch::Refinement r = topomatch::refineMap(s, t, pairs, o);
         for (const auto& h : r.hypotheses)
             std::printf("  %-10s %.5f %.5f  bend %.5f %.5f%s\n", h.name.c_str(), h.energy, h.fine_energy, h.bending, h.fine_bending, h.won ? " *" : "");
+        for (const auto& h : r.hypotheses) if (h.fine_energy_dirichlet >= 0) std::printf("  %-10s dirichlet %.5f bend %.5f\n", h.name.c_str(), h.fine_energy_dirichlet, h.fine_bending_dirichlet);
+        std::printf("deformation %s\n", r.deformation.c_str());
         std::printf("energy %.5f, %zu shells to k=%d, %zu/%zu vertices, %.2f s\n", r.energy, r.shells.size(),
                     r.shells.back(), r.source_vertices, r.target_vertices, r.seconds);
         for (const auto& [name, sec] : r.stage_seconds) std::printf("  %s %.2f s\n", name.c_str(), sec);

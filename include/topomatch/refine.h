@@ -6,8 +6,11 @@
 // `max_vertices` is decimated first) and described by their Laplace–Beltrami eigenpairs
 // (cotangent Laplacian, lumped mass). For a growing number k of eigenfunctions each mesh is
 // replaced by its smooth shell X_k = Φ_k Φ_kᵀ M X (its coordinates projected on the first k
-// eigenfunctions), and the source shell is deformed by a displacement Φ_k τ (τ: k×3,
-// regularised by its Dirichlet energy τᵀ Λ τ). At each k, correspondences are the nearest
+// eigenfunctions), and the source shell is deformed by a displacement Φ_k τ (τ: k×3),
+// regularised as rigidly as possible (ARAP, Sorkine & Alexa 2007: the deformed shell's edges
+// against the posed shell's, turned by a rotation per vertex that is refit each round; with
+// every rotation the identity this is the Dirichlet energy τᵀ Λ τ, so a limb may turn without
+// cost where the Dirichlet energy alone would hold it back). At each k, correspondences are the nearest
 // neighbours in both directions in a product space of position, normal and spectral
 // coordinates (the source's mapped to the target's basis by an orthogonal functional map C);
 // C is then refit by orthogonal Procrustes and τ by least squares, both with robust weights,
@@ -20,7 +23,11 @@
 // a right map, so several starts are aligned through every shell on small copies of the
 // meshes — the seed's pose and the four proper rotations that align the principal axes (a
 // start that needs no seed) — and the `finalists` of least final product-space energy are
-// aligned again on the finer copies, where the lowest energy wins. No ground truth is used.
+// aligned again on the finer copies, twice: as rigidly as possible and with the Dirichlet
+// energy alone (parts glued in the source hold an ARAP deformation back where the Dirichlet
+// energy lets the data pull them apart). For each deformation the finalist of least energy
+// plus the displacement's Dirichlet energy (as a length) is kept, and of the two the one of
+// lower energy, the closer fit, wins. No ground truth is used.
 // A user's landmarks (RefineOptions::landmarks) are trusted instead: their pose is the only
 // start, and they constrain every shell.
 // The result is carried to every input vertex (each decimated-away vertex moves with the
@@ -60,12 +67,18 @@ struct RefineOptions {
     double normal_weight = 0.1;     ///< of the unit normals against positions (unit area)
     double spectral_weight = 0.03;  ///< of the spectral coordinates (M-orthonormal on unit area)
     int spectral_dimensions = 10;   ///< non-constant eigenfunctions in the product space
-    /// Weight of the displacement's Dirichlet energy against the data (both unit area): its
-    /// square root, 0.03, is the length below which the displacement hardly bends.
+    /// Weight of the deformation energy (ARAP, or τᵀΛτ without `arap`) against the data (both
+    /// unit area): its square root, 0.03, is the length below which the displacement hardly bends.
     double smoothness = 1e-3;
     double anchor_weight = 1.0;     ///< of the seed's anchors against the data at the first shell
     double anchor_fade = 1.0;       ///< their weight falls as (first_shell / k)^anchor_fade
     bool seedless_starts = true;    ///< also try the principal-axis starts
+    /// Regularise as rigidly as possible, the finalists also with τᵀΛτ alone, the closer fit
+    /// winning (false: τᵀΛτ alone, the first version of the refinement).
+    bool arap = true;
+    /// With `arap`, rank the starts by energy plus the ARAP energy as a length instead of the
+    /// Dirichlet energy (experiments; the Dirichlet energy ranks better on TOPKIDS).
+    bool arap_bending = false;
     /// The anchors are a user's landmarks: trusted, so they are the only start and their
     /// weight does not fade with k.
     bool landmarks = false;
@@ -82,6 +95,8 @@ struct RefineHypothesis {
     /// √(μ τᵀΛτ), the displacement's Dirichlet energy as a length, on each copy: the starts
     /// are ranked by energy + bending.
     double bending = 0.0, fine_bending = 0.0;
+    /// The finalists' fine energy and bending with the Dirichlet energy alone (with `arap`; −1: not aligned so)
+    double fine_energy_dirichlet = -1.0, fine_bending_dirichlet = -1.0;
 };
 
 struct Refinement {
@@ -89,6 +104,7 @@ struct Refinement {
     std::vector<RefineHypothesis> hypotheses; ///< in the order tried
     std::vector<int> shells;                 ///< the k of each shell, in order
     double energy = 0.0;                     ///< of the winner at the finest shell
+    std::string deformation;                 ///< the winner's: "arap" or "dirichlet"
     std::size_t source_vertices = 0, target_vertices = 0; ///< of the meshes aligned (decimated)
     double seconds = 0.0;
     std::vector<std::pair<std::string, double>> stage_seconds; ///< its parts, in order

@@ -110,11 +110,13 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
             hypotheses.push_back({{"start", h.name},
                                   {"energy", h.energy},
                                   {"fine_energy", h.fine_energy < 0 ? Json(nullptr) : Json(h.fine_energy)},
+                                  {"fine_energy_dirichlet", h.fine_energy_dirichlet < 0 ? Json(nullptr) : Json(h.fine_energy_dirichlet)},
                                   {"won", h.won}});
             if (h.won) start = h.name;
         }
         j["refine"] = {{"method", "shells"},
                        {"start", start},
+                       {"deformation", f.deformation},
                        {"hypotheses", hypotheses},
                        {"shells", f.shells},
                        {"energy", f.energy},
