@@ -105,7 +105,6 @@ std::string optionsText(const MethodOptions& o) {
         number("spectral_dimensions", f.spectral_dimensions);
         number("smoothness", f.smoothness);
         number("arap", f.arap ? 1 : 0);
-        number("arap_bending", f.arap_bending ? 1 : 0);
         number("anchor_weight", f.anchor_weight);
         number("anchor_fade", f.anchor_fade);
         number("seedless_starts", f.seedless_starts ? 1 : 0);

@@ -324,21 +324,6 @@ public:
             }
     }
 
-    /// ½ Σ_i Σ_j w_ij |(P_i − P_j) − R_i (B_i − B_j)|², the ARAP energy of P against B
-    /// (τᵀΛτ when every R_i is the identity).
-    double arapEnergy(const Alignment& a, int k, bool detail) const {
-        const Eigen::MatrixXd B = detail ? a.posed : Eigen::MatrixXd(S_.phi.leftCols(k) * a.coef.topRows(k));
-        const Eigen::MatrixXd P = B + S_.phi.leftCols(k) * a.tau.topRows(k);
-        const std::vector<Eigen::Matrix3d> R = rotations(B, P);
-        double e = 0.0;
-        for (Eigen::Index i = 0; i < B.rows(); ++i)
-            for (Eigen::SparseMatrix<double>::InnerIterator it(S_.L, i); it; ++it)
-                if (it.row() != i)
-                    e += -0.5 * it.value() *
-                         ((P.row(i) - P.row(it.row())).transpose() - R[std::size_t(i)] * (B.row(i) - B.row(it.row())).transpose()).squaredNorm();
-        return e;
-    }
-
 private:
     /// b − L B of as-rigid-as-possible deformation (Sorkine & Alexa 2007) with rest shape B
     /// and the rotations R_i that best carry B's edges at each vertex onto P's: with P = B + Φτ
@@ -481,7 +466,6 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         aligner.start(a);
         aligner.run(a, shells);
         for (int it = 0; it < o.iterations; ++it) aligner.round(a, shells.back(), true);
-        if (o.arap && o.arap_bending) a.bending = std::sqrt(o.smoothness * std::max(0.0, aligner.arapEnergy(a, shells.back(), true)));
         return shells;
     };
     // The starts are independent: aligned side by side (each on its own, so the result does not

@@ -39,7 +39,6 @@ int main(int argc, char** argv) {
         if (const char* h = std::getenv("WA")) o.anchor_weight = std::atof(h);
         if (const char* h = std::getenv("FADE")) o.anchor_fade = std::atof(h);
         if (const char* h = std::getenv("SD")) o.spectral_dimensions = std::atoi(h);
-        if (const char* h = std::getenv("ARB")) o.arap_bending = std::atoi(h) != 0;
         if (const char* h = std::getenv("ARAP")) o.arap = std::atoi(h) != 0;
         const topomatch::Refinement r = topomatch::refineMap(s, t, pairs, o);
         for (const auto& h : r.hypotheses)

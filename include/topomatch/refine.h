@@ -76,9 +76,6 @@ struct RefineOptions {
     /// Regularise as rigidly as possible, the finalists also with τᵀΛτ alone, the closer fit
     /// winning (false: τᵀΛτ alone, the first version of the refinement).
     bool arap = true;
-    /// With `arap`, rank the starts by energy plus the ARAP energy as a length instead of the
-    /// Dirichlet energy (experiments; the Dirichlet energy ranks better on TOPKIDS).
-    bool arap_bending = false;
     /// The anchors are a user's landmarks: trusted, so they are the only start and their
     /// weight does not fade with k.
     bool landmarks = false;
