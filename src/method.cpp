@@ -108,6 +108,7 @@ std::string optionsText(const MethodOptions& o) {
         number("anchor_weight", f.anchor_weight);
         number("anchor_fade", f.anchor_fade);
         number("seedless_starts", f.seedless_starts ? 1 : 0);
+        number("family_starts", f.family_starts ? 1 : 0);
         number("landmark_anchors", f.landmarks ? 1 : 0);
         std::string starts;
         for (const auto& n : f.only_starts) starts += (starts.empty() ? "" : ",") + n;
@@ -365,6 +366,7 @@ struct LevelTrial {
     Mesh source_surface, target_surface;
     Match match;
     std::vector<int> source_anchors, target_anchors;
+    std::vector<std::vector<int>> other_target_anchors; ///< of the match's other families, likewise
     double extract_seconds = 0.0, match_seconds = 0.0;
 };
 
@@ -391,11 +393,32 @@ LevelTrial matchLevel(const Field& sourceField, const Field& targetField, const 
 /// The paper's transfer of a trial's matched samples: each to its closest input vertex.
 void carryToInputs(LevelTrial& trial, const Mesh& source, const Mesh& target) {
     if (!trial.source_anchors.empty()) return;
-    std::vector<int> images;
-    for (int k : trial.match.sample_map) images.push_back(trial.match.target_samples[std::size_t(k)]);
+    const auto images = [&](const std::vector<int>& map) {
+        std::vector<int> out;
+        for (int k : map) out.push_back(trial.match.target_samples[std::size_t(k)]);
+        return out;
+    };
     tbb::parallel_invoke(
         [&] { trial.source_anchors = closestVertices(trial.source_surface, trial.match.source_samples, source); },
-        [&] { trial.target_anchors = closestVertices(trial.target_surface, images, target); });
+        [&] {
+            trial.target_anchors = closestVertices(trial.target_surface, images(trial.match.sample_map), target);
+            trial.other_target_anchors.clear();
+            for (const auto& map : trial.match.other_sample_maps)
+                trial.other_target_anchors.push_back(closestVertices(trial.target_surface, images(map), target));
+        });
+}
+
+/// Matched pairs (sa[k], ta[k]) of which a source or target vertex already used is skipped.
+std::vector<std::pair<int, int>> distinctPairs(const std::vector<int>& sa, const std::vector<int>& ta, std::size_t sourceVertices,
+                                               std::size_t targetVertices) {
+    std::vector<char> usedS(sourceVertices, 0), usedT(targetVertices, 0);
+    std::vector<std::pair<int, int>> pairs;
+    for (std::size_t k = 0; k < sa.size(); ++k) {
+        if (usedS[std::size_t(sa[k])] || usedT[std::size_t(ta[k])]) continue;
+        usedS[std::size_t(sa[k])] = usedT[std::size_t(ta[k])] = 1;
+        pairs.emplace_back(sa[k], ta[k]);
+    }
+    return pairs;
 }
 
 /// For each trial, the summed disagreement of its map with every other trial's: on about 200
@@ -743,10 +766,15 @@ private:
     /// two samples landing on one input vertex keep the first pair only.
     void anchorsOnInputs() {
         if (inputs_) {
-            r_.source_samples = r_.surface_match.source_samples;
+            const Match& m = r_.surface_match;
+            r_.source_samples = m.source_samples;
             r_.target_samples.clear();
-            for (int k : r_.surface_match.sample_map)
-                r_.target_samples.push_back(r_.surface_match.target_samples[std::size_t(k)]);
+            for (int k : m.sample_map) r_.target_samples.push_back(m.target_samples[std::size_t(k)]);
+            for (const auto& map : m.other_sample_maps) {
+                std::vector<int> ta;
+                for (int k : map) ta.push_back(m.target_samples[std::size_t(k)]);
+                r_.other_anchors.push_back(distinctPairs(m.source_samples, ta, source_.vertices.size(), target_.vertices.size()));
+            }
             return;
         }
         stage("transfer");
@@ -756,15 +784,14 @@ private:
         r_.source_surface = std::move(best.source_surface);
         r_.target_surface = std::move(best.target_surface);
         r_.surface_match = std::move(best.match);
-        const std::vector<int>& sa = best.source_anchors;
-        const std::vector<int>& ta = best.target_anchors;
-        std::vector<char> usedS(source_.vertices.size(), 0), usedT(target_.vertices.size(), 0);
-        for (std::size_t k = 0; k < sa.size(); ++k) {
-            if (usedS[std::size_t(sa[k])] || usedT[std::size_t(ta[k])]) continue;
-            usedS[std::size_t(sa[k])] = usedT[std::size_t(ta[k])] = 1;
-            r_.source_samples.push_back(sa[k]);
-            r_.target_samples.push_back(ta[k]);
+        for (const auto& [a, b] : distinctPairs(best.source_anchors, best.target_anchors, source_.vertices.size(),
+                                                target_.vertices.size())) {
+            r_.source_samples.push_back(a);
+            r_.target_samples.push_back(b);
         }
+        for (const auto& ta : best.other_target_anchors)
+            r_.other_anchors.push_back(
+                distinctPairs(best.source_anchors, ta, source_.vertices.size(), target_.vertices.size()));
     }
 
     /// The dense map on the inputs, fitted from the anchors with DenseStageOptions. Matched as
@@ -817,7 +844,7 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
     else
         ro.landmarks = true;
     try {
-        r.refinement = refineMap(source, target, anchors, ro);
+        r.refinement = refineMap(source, target, anchors, ro, r.other_anchors); // landmarks: the alternatives are left out
     } catch (const InputError&) {
         throw;
     } catch (const Cancelled&) {

@@ -218,7 +218,7 @@ struct Alignment {
     std::string name;
     Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
     Eigen::Vector3d t = Eigen::Vector3d::Zero();
-    bool anchored = false;     ///< the seed's anchors constrain it
+    int seed = -1;             ///< the anchor set (a seed's sparse map) that constrains it; −1: none
     Eigen::MatrixXd coef;      ///< Φᵀ M (posed source positions), K×3
     Eigen::MatrixXd posed;     ///< posed source positions, n×3
     Eigen::MatrixXd tau;       ///< displacement coefficients, K×3
@@ -231,8 +231,9 @@ struct Alignment {
 
 class Aligner {
 public:
-    Aligner(const Shape& s, const Shape& t, const std::vector<std::pair<int, int>>& anchors, const RefineOptions& o)
-        : S_(s), T_(t), anchors_(anchors), o_(o) {
+    Aligner(const Shape& s, const Shape& t, const std::vector<std::vector<std::pair<int, int>>>& anchors,
+            const RefineOptions& o)
+        : S_(s), T_(t), anchorSets_(anchors), o_(o) {
         K_ = int(std::min(S_.phi.cols(), T_.phi.cols()));
     }
 
@@ -288,14 +289,15 @@ public:
         };
         for (Eigen::Index i = 0; i < n; ++i) add(i, fwd[std::size_t(i)], S_.mass(i) * robustWeight(df[std::size_t(i)], sigma));
         for (Eigen::Index j = 0; j < m; ++j) add(bwd[std::size_t(j)], j, T_.mass(j) * robustWeight(db[std::size_t(j)], sigma));
-        if (a.anchored && !anchors_.empty()) {
+        if (a.seed >= 0 && !anchorSets_[std::size_t(a.seed)].empty()) {
+            const auto& anchors = anchorSets_[std::size_t(a.seed)];
             const double alpha = o_.anchor_weight * (o_.landmarks ? 1.0 : std::pow(double(o_.first_shell) / double(k), o_.anchor_fade));
-            std::vector<double> r(anchors_.size());
-            for (std::size_t q = 0; q < anchors_.size(); ++q)
-                r[q] = (P.row(anchors_[q].first) - target.row(anchors_[q].second)).norm();
+            std::vector<double> r(anchors.size());
+            for (std::size_t q = 0; q < anchors.size(); ++q)
+                r[q] = (P.row(anchors[q].first) - target.row(anchors[q].second)).norm();
             const double sa = median(r);
-            for (std::size_t q = 0; q < anchors_.size(); ++q)
-                add(anchors_[q].first, anchors_[q].second, alpha / double(anchors_.size()) * robustWeight(r[q], sa));
+            for (std::size_t q = 0; q < anchors.size(); ++q)
+                add(anchors[q].first, anchors[q].second, alpha / double(anchors.size()) * robustWeight(r[q], sa));
         }
         // C: orthogonal Procrustes, maximising Σ w ψ_jᵀ C φ_i.
         const Eigen::MatrixXd H = spectral.transpose() * Pk; // k×k
@@ -370,7 +372,7 @@ private:
 
     const Shape& S_;
     const Shape& T_;
-    const std::vector<std::pair<int, int>>& anchors_; ///< in work-mesh vertices
+    const std::vector<std::vector<std::pair<int, int>>>& anchorSets_; ///< in work-mesh vertices
     const RefineOptions& o_;
     int K_ = 0;
 };
@@ -391,11 +393,15 @@ std::vector<int> shellSchedule(const RefineOptions& o, int maxShell) {
 } // namespace
 
 Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<std::pair<int, int>>& anchors,
-                     const RefineOptions& options) {
+                     const RefineOptions& options, const std::vector<std::vector<std::pair<int, int>>>& alternatives) {
     const auto begin = Clock::now();
-    for (const auto& [a, b] : anchors)
-        if (a < 0 || b < 0 || std::size_t(a) >= source.vertices.size() || std::size_t(b) >= target.vertices.size())
-            throw InputError("refine: an anchor vertex is out of range");
+    const auto check = [&](const std::vector<std::pair<int, int>>& pairs) {
+        for (const auto& [a, b] : pairs)
+            if (a < 0 || b < 0 || std::size_t(a) >= source.vertices.size() || std::size_t(b) >= target.vertices.size())
+                throw InputError("refine: an anchor vertex is out of range");
+    };
+    check(anchors);
+    for (const auto& alt : alternatives) check(alt);
     // The starts compete on small copies of the meshes, the winner is aligned on the finer ones.
     Refinement out;
     auto lap = Clock::now();
@@ -410,25 +416,33 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
                          [&] { T = prepareShape(target, fine, options.last_shell, "target"); },
                          [&] { Sc = prepareShape(source, coarse, options.last_shell, "source"); },
                          [&] { Tc = prepareShape(target, coarse, options.last_shell, "target"); });
+    // The anchor sets: the seed's (or the landmarks), then the alternatives', on each copy.
+    std::vector<const std::vector<std::pair<int, int>>*> sets{&anchors};
+    if (!options.landmarks && options.family_starts)
+        for (const auto& alt : alternatives) sets.push_back(&alt);
     const auto workAnchors = [&](const Shape& a, const Shape& b) {
-        std::vector<std::pair<int, int>> work;
-        for (const auto& [i, j] : anchors)
-            work.emplace_back(a.dec.representative[std::size_t(i)], b.dec.representative[std::size_t(j)]);
+        std::vector<std::vector<std::pair<int, int>>> work;
+        for (const auto* set : sets) {
+            work.emplace_back();
+            for (const auto& [i, j] : *set)
+                work.back().emplace_back(a.dec.representative[std::size_t(i)], b.dec.representative[std::size_t(j)]);
+        }
         return work;
     };
-    const std::vector<std::pair<int, int>> work = workAnchors(S, T), workCoarse = workAnchors(Sc, Tc);
+    const std::vector<std::vector<std::pair<int, int>>> work = workAnchors(S, T), workCoarse = workAnchors(Sc, Tc);
     stage("decimate and eigenpairs");
     out.source_vertices = std::size_t(S.X.rows());
     out.target_vertices = std::size_t(T.X.rows());
 
     // The starts: poses in the normalised frame that both copies share.
     std::vector<Alignment> starts;
-    if (workCoarse.size() >= 3) {
+    for (std::size_t k = 0; k < sets.size(); ++k) {
+        if (workCoarse[k].size() < 3) continue;
         Alignment a;
-        a.name = options.landmarks ? "landmarks" : "seed";
-        a.anchored = true;
+        a.name = options.landmarks ? "landmarks" : k == 0 ? "seed" : "family " + std::to_string(k + 1);
+        a.seed = int(k);
         std::vector<Eigen::Vector3d> p, q;
-        for (const auto& [i, j] : anchors) p.push_back(S.full.vertices[std::size_t(i)]), q.push_back(T.full.vertices[std::size_t(j)]);
+        for (const auto& [i, j] : *sets[k]) p.push_back(S.full.vertices[std::size_t(i)]), q.push_back(T.full.vertices[std::size_t(j)]);
         anchorPose(p, q, a.R, a.t);
         starts.push_back(a);
     }
@@ -459,7 +473,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         starts = std::move(kept);
     }
     // Each start through every shell and the meshes themselves; the lowest final energy wins.
-    const auto align = [&](const Shape& s, const Shape& t, const std::vector<std::pair<int, int>>& w, Alignment& a,
+    const auto align = [&](const Shape& s, const Shape& t, const std::vector<std::vector<std::pair<int, int>>>& w, Alignment& a,
                            const RefineOptions& o) {
         const Aligner aligner(s, t, w, o);
         const std::vector<int> shells = shellSchedule(o, aligner.maxShell());
@@ -482,11 +496,15 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     const auto total = [](const Alignment& a) { return a.energy + a.bending; };
     std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return total(starts[x]) < total(starts[y]); });
     order.resize(std::min<std::size_t>(order.size(), std::size_t(std::max(1, options.finalists))));
+    // The seed's start always reaches the final: with the alternatives there are more starts
+    // that come as close on the small copies, and a shape's symmetries tie exactly.
+    if (!starts.empty() && starts[0].seed == 0 && std::find(order.begin(), order.end(), 0) == order.end())
+        order.push_back(0);
     // With `arap`, each finalist is aligned twice on the finer copies: as rigidly as possible,
     // and with the Dirichlet energy alone. Parts glued in the source hold the ARAP deformation
     // back where the Dirichlet energy lets the data pull them apart, while ARAP follows the
-    // turns of limbs; whichever deformation fits the target closer (lower product-space
-    // energy) is kept, and within each the finalist of least energy plus bending.
+    // turns of limbs. Of the finalists' alignments the one that fits the target closest
+    // (lowest product-space energy) wins.
     RefineOptions dirichlet = options;
     dirichlet.arap = false;
     const std::size_t models = options.arap ? 2 : 1;
@@ -496,16 +514,25 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         finalists[f] = starts[order[f / models]];
         schedules[f] = align(S, T, work, finalists[f], f % models == 0 ? options : dirichlet);
     });
-    std::size_t best[2] = {0, 1};
-    for (std::size_t m = 0; m < models; ++m)
-        for (std::size_t f = 0; f < order.size(); ++f) {
-            const std::size_t at = f * models + m;
+    for (std::size_t f = 0; f < order.size(); ++f)
+        for (std::size_t m = 0; m < models; ++m) {
             auto& h = out.hypotheses[order[f]];
-            (m == 0 ? h.fine_energy : h.fine_energy_dirichlet) = finalists[at].energy;
-            (m == 0 ? h.fine_bending : h.fine_bending_dirichlet) = finalists[at].bending;
-            if (f == 0 || total(finalists[at]) < total(finalists[best[m]])) best[m] = at;
+            (m == 0 ? h.fine_energy : h.fine_energy_dirichlet) = finalists[f * models + m].energy;
+            (m == 0 ? h.fine_bending : h.fine_bending_dirichlet) = finalists[f * models + m].bending;
         }
-    const std::size_t chosen = models == 2 && finalists[best[1]].energy < finalists[best[0]].energy ? best[1] : best[0];
+    // The closest fit wins. Energies within a millionth of the unit-area shapes' size are float
+    // noise (a shape and its copy fit to 1e-15 under each of its symmetries): such ties go to
+    // the start listed first (the seed before the others), then to ARAP.
+    double least = std::numeric_limits<double>::infinity();
+    for (const auto& a : finalists) least = std::min(least, a.energy);
+    std::size_t chosen = finalists.size();
+    for (std::size_t at = 0; at < finalists.size(); ++at) {
+        const bool tie = finalists[at].energy <= least + 1e-6;
+        const auto before = [&](std::size_t x, std::size_t y) {
+            return order[x / models] != order[y / models] ? order[x / models] < order[y / models] : x % models < y % models;
+        };
+        if (tie && (chosen == finalists.size() || before(at, chosen))) chosen = at;
+    }
     const std::size_t win = order[chosen / models];
     out.deformation = options.arap && chosen % models == 0 ? "arap" : "dirichlet";
     out.shells = schedules[chosen];

@@ -1,5 +1,6 @@
 // The smooth-shell refinement: a re-posed copy of the capsule figure with its vertex order
-// known (a noisy seed and a mirrored seed refined to the truth, an arm raised a right angle
+// known (a noisy seed and a mirrored seed refined to the truth, a wrong seed beside a right
+// alternative, an arm raised a right angle
 // followed by the as-rigid-as-possible deformation), open meshes with several components,
 // the glued figure's parts kept, and `none` giving the seed.
 #include "topomatch/refine.h"
@@ -79,7 +80,8 @@ TEST_CASE("a re-posed figure: a seed with 40% wrong anchors is refined to the tr
     CHECK(r.hypotheses.size() == 5); // the seed and four principal-axis starts
     CHECK(r.shells.front() == 6);
     CHECK(r.shells.back() == 200);
-    // Measured: seed 0.144, refined 0.007 (the start "axes --+" won; 0.011 before ARAP).
+    // Measured: seed 0.144, refined 0.006 (the seed's start won on the fine copies' energy;
+    // "axes --+", 0.007, when energy plus bending chose; 0.011 before ARAP).
     CHECK(seed > 0.1);
     CHECK(refined < 0.03);
 }
@@ -108,6 +110,38 @@ TEST_CASE("a mirrored seed: the refinement finds the unmirrored map") {
     // ARAP): only the principal-axis start "axes --+" finds the truth, and wins on the fine
     // copies' energy.
     CHECK(seed > 0.2);
+    CHECK(refined < 0.03);
+}
+
+TEST_CASE("a wrong seed and a right alternative (another EM family): the alternative's start wins") {
+    const Mesh figure = readMesh(kData + "/figure_free.off");
+    const Mesh copy = reposed(figure);
+    // The seed: each anchor sent to the vertex nearest its image under a half turn about the
+    // figure's vertical axis (front and back swapped, as the EM's near-isometric alternatives
+    // are); the alternative: the noisy anchors of the first test (60% right).
+    std::vector<std::pair<int, int>> turned;
+    for (std::size_t v = 0; v < figure.vertices.size(); v += 100) {
+        const V m(-figure.vertices[v].x(), -figure.vertices[v].y(), figure.vertices[v].z());
+        std::size_t best = 0;
+        for (std::size_t w = 0; w < figure.vertices.size(); ++w)
+            if ((figure.vertices[w] - m).squaredNorm() < (figure.vertices[best] - m).squaredNorm()) best = w;
+        turned.emplace_back(int(v), int(best));
+    }
+    RefineOptions o;
+    o.seedless_starts = false; // only the two seeds compete
+    const Refinement r = refineMap(figure, copy, turned, o, {noisyAnchors(figure.vertices.size())});
+    REQUIRE(r.hypotheses.size() == 2);
+    CHECK(r.hypotheses[0].name == "seed");
+    CHECK(r.hypotheses[1].name == "family 2");
+    const double refined = identityError(figure, copy, r.dense);
+    o.family_starts = false;
+    const double seedOnly = identityError(figure, copy, refineMap(figure, copy, turned, o, {noisyAnchors(figure.vertices.size())}).dense);
+    MESSAGE("turned seed alone " << seedOnly << "; with the alternative " << refined << " (fine energies "
+                                 << r.hypotheses[0].fine_energy << ", " << r.hypotheses[1].fine_energy << ")");
+    // Measured: the turned seed alone 0.499, with the alternative 0.006 ("family 2" won, fine
+    // energy 0.0107 against the seed's 0.0257).
+    CHECK(r.hypotheses[1].won);
+    CHECK(seedOnly > 0.2);
     CHECK(refined < 0.03);
 }
 
@@ -195,6 +229,9 @@ TEST_CASE("the method with the refinement: the glued figure's parts kept, and no
     // Dirichlet alignment fits closer than the ARAP one here and wins; ARAP alone gives 0.674,
     // the glued hands holding the arms.
     CHECK(refined.refinement.deformation == "dirichlet");
+    // The EM's other families are carried to the inputs and tried as starts.
+    CHECK(refined.other_anchors.size() + 1 == std::size_t(std::max(1, refined.surface_match.families)));
+    CHECK(refined.refinement.hypotheses.size() == 5 + refined.other_anchors.size());
     CHECK(after > before);
     CHECK(after > 0.8);
     CHECK(swapped < 0.05);

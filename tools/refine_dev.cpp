@@ -40,7 +40,23 @@ int main(int argc, char** argv) {
         if (const char* h = std::getenv("FADE")) o.anchor_fade = std::atof(h);
         if (const char* h = std::getenv("SD")) o.spectral_dimensions = std::atoi(h);
         if (const char* h = std::getenv("ARAP")) o.arap = std::atoi(h) != 0;
-        const topomatch::Refinement r = topomatch::refineMap(s, t, pairs, o);
+        std::vector<std::vector<std::pair<int, int>>> alternatives;
+        if (const char* h = std::getenv("ALT")) { // comma-separated sparse map files
+            std::stringstream list(h);
+            std::string file;
+            while (std::getline(list, file, ',')) {
+                alternatives.emplace_back();
+                std::ifstream in(file);
+                std::string line;
+                while (std::getline(in, line)) {
+                    if (line.empty() || line[0] == '#') continue;
+                    std::istringstream row(line);
+                    int a, b;
+                    if (row >> a >> b) alternatives.back().emplace_back(a, b);
+                }
+            }
+        }
+        const topomatch::Refinement r = topomatch::refineMap(s, t, pairs, o, alternatives);
         for (const auto& h : r.hypotheses)
             std::printf("  %-10s %.5f %.5f  bend %.5f %.5f%s\n", h.name.c_str(), h.energy, h.fine_energy, h.bending, h.fine_bending, h.won ? " *" : "");
         for (const auto& h : r.hypotheses) if (h.fine_energy_dirichlet >= 0) std::printf("  %-10s dirichlet %.5f bend %.5f\n", h.name.c_str(), h.fine_energy_dirichlet, h.fine_bending_dirichlet);

@@ -68,6 +68,9 @@ struct Match {
     int iterations = 0;           ///< EM iterations run
     int candidates = 0;           ///< initial alignments tried
     int families = 0;             ///< distinct EM results ranked after the dense fit
+    /// The other families' sample maps (as sample_map), best ranked first: near-isometric
+    /// alternatives (a body's front and back swapped) that a later stage may weigh again.
+    std::vector<std::vector<int>> other_sample_maps;
     double orientation = 0;       ///< fraction of local sample triangles the map keeps oriented
     std::size_t coarse_source_vertices = 0, coarse_target_vertices = 0; ///< 0: not decimated
     MatchTimes seconds;

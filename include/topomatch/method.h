@@ -196,6 +196,10 @@ struct MethodResult {
     Match surface_match;              ///< the EM match on those surfaces
     std::vector<int> source_samples, target_samples; ///< the sparse map on the input meshes
     std::vector<int> dense;           ///< dense[v]: target vertex of input source vertex v
+    /// The sparse maps of the EM's other families (near-isometric alternatives, e.g. a body's
+    /// front and back swapped) on the input meshes, as (source, target) vertex pairs, best ranked
+    /// first: the refinement tries each as a start.
+    std::vector<std::vector<std::pair<int, int>>> other_anchors;
     /// The refinement (refined = false: none ran, dense is the seed). When it ran, dense and
     /// the sparse map's target_samples are the refined map's, and the seed's are kept here.
     bool refined = false;

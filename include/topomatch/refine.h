@@ -21,13 +21,17 @@
 // squares over local anchor sets, then reweighted Procrustes) and act as soft constraints
 // with robust weights that fade out as k grows. A globally wrong seed cannot be refined into
 // a right map, so several starts are aligned through every shell on small copies of the
-// meshes — the seed's pose and the four proper rotations that align the principal axes (a
-// start that needs no seed) — and the `finalists` of least final product-space energy are
-// aligned again on the finer copies, twice: as rigidly as possible and with the Dirichlet
-// energy alone (parts glued in the source hold an ARAP deformation back where the Dirichlet
-// energy lets the data pull them apart). For each deformation the finalist of least energy
-// plus the displacement's Dirichlet energy (as a length) is kept, and of the two the one of
-// lower energy, the closer fit, wins. No ground truth is used.
+// meshes — the seed's, each alternative sparse map's (the method passes the EM's other
+// families: a body's front and back swapped is a near-isometry that the seed's EM cannot
+// tell apart, an extrinsic fit can), each with its own anchors, and the four proper
+// rotations that align the principal axes (starts that need no seed). The `finalists` of
+// least final product-space energy plus the displacement's Dirichlet energy (as a length),
+// and the seed's start always, are aligned again on the finer copies, twice: as rigidly as
+// possible and with the Dirichlet energy alone (parts glued in the source hold an ARAP
+// deformation back where the Dirichlet energy lets the data pull them apart). Of those
+// alignments the one of lowest energy, the closest fit, wins; energies within 1e-6 are ties
+// (a symmetric shape fits equally under each symmetry), won by the start listed first, the
+// seed. No ground truth is used.
 // A user's landmarks (RefineOptions::landmarks) are trusted instead: their pose is the only
 // start, and they constrain every shell.
 // The result is carried to every input vertex (each decimated-away vertex moves with the
@@ -63,7 +67,7 @@ struct RefineOptions {
     int iterations = 2;             ///< correspondence/fit rounds per shell
     std::size_t max_vertices = 4000; ///< finer meshes are aligned decimated to this
     std::size_t hypothesis_vertices = 1000; ///< the starts compete on copies decimated to this
-    int finalists = 2;              ///< starts of least coarse energy aligned on the finer copies
+    int finalists = 2;              ///< starts of least coarse energy aligned on the finer copies (and the seed's, always)
     double normal_weight = 0.1;     ///< of the unit normals against positions (unit area)
     double spectral_weight = 0.03;  ///< of the spectral coordinates (M-orthonormal on unit area)
     int spectral_dimensions = 10;   ///< non-constant eigenfunctions in the product space
@@ -73,6 +77,7 @@ struct RefineOptions {
     double anchor_weight = 1.0;     ///< of the seed's anchors against the data at the first shell
     double anchor_fade = 1.0;       ///< their weight falls as (first_shell / k)^anchor_fade
     bool seedless_starts = true;    ///< also try the principal-axis starts
+    bool family_starts = true;      ///< also try the alternatives' sparse maps (the EM's other families)
     /// Regularise as rigidly as possible, the finalists also with τᵀΛτ alone, the closer fit
     /// winning (false: τᵀΛτ alone, the first version of the refinement).
     bool arap = true;
@@ -85,7 +90,7 @@ struct RefineOptions {
 
 /// One start of the alignment, its energy at the hypothesis shell, and whether it went on.
 struct RefineHypothesis {
-    std::string name;      ///< "seed", "axes +x+y+z", …
+    std::string name;      ///< "seed", "family 2", "axes +x+y+z", …
     double energy = 0.0;   ///< mean product-space distance, both directions, after the last round
     double fine_energy = -1.0; ///< the same on the finer copies, for the finalists (−1: not one)
     bool won = false;
@@ -108,10 +113,13 @@ struct Refinement {
 };
 
 /// Refines a map from matched anchor vertices (pairs source vertex, target vertex; may be
-/// empty when options.seedless_starts is set). Meshes may be open, have several components
+/// empty when options.seedless_starts is set). Each of `alternatives` (other sparse maps of
+/// the same kind, e.g. MethodResult::other_anchors) is one more start, "family 2", "family 3",
+/// … in order, unless options.landmarks or !options.family_starts. Meshes may be open, have several components
 /// and differ in vertex count. Throws InputError for meshes with fewer than 4 vertices or
 /// anchors out of range.
 Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<std::pair<int, int>>& anchors,
-                     const RefineOptions& options = {});
+                     const RefineOptions& options = {},
+                     const std::vector<std::vector<std::pair<int, int>>>& alternatives = {});
 
 } // namespace topomatch

@@ -111,6 +111,7 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
                                   {"energy", h.energy},
                                   {"fine_energy", h.fine_energy < 0 ? Json(nullptr) : Json(h.fine_energy)},
                                   {"fine_energy_dirichlet", h.fine_energy_dirichlet < 0 ? Json(nullptr) : Json(h.fine_energy_dirichlet)},
+                                  {"bending", h.bending},
                                   {"won", h.won}});
             if (h.won) start = h.name;
         }
