@@ -790,16 +790,15 @@ Match matchResolution(const Mesh& source, const Mesh& target, const MatchOptions
     Refined best;
     int chosen = -1;
     double bestJ = std::numeric_limits<double>::infinity();
+    std::vector<double> J(close.size());
     for (std::size_t c = 0; c < close.size(); ++c) {
-        const double J = refined[c].d_iso + w * (1.0 - close[c]->orientation);
-        if (J < bestJ) bestJ = J, chosen = int(c);
+        J[c] = refined[c].d_iso + w * (1.0 - close[c]->orientation);
+        if (J[c] < bestJ) bestJ = J[c], chosen = int(c);
     }
     std::vector<std::size_t> others;
     for (std::size_t c = 0; c < close.size(); ++c)
         if (int(c) != chosen) others.push_back(c);
-    std::stable_sort(others.begin(), others.end(), [&](std::size_t x, std::size_t y) {
-        return refined[x].d_iso + w * (1.0 - close[x]->orientation) < refined[y].d_iso + w * (1.0 - close[y]->orientation);
-    });
+    std::stable_sort(others.begin(), others.end(), [&](std::size_t x, std::size_t y) { return J[x] < J[y]; });
     for (std::size_t c : others) out.other_sample_maps.push_back(close[c]->map);
     if (chosen >= 0) {
         best = std::move(refined[std::size_t(chosen)]);

@@ -525,14 +525,12 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     // the start listed first (the seed before the others), then to ARAP.
     double least = std::numeric_limits<double>::infinity();
     for (const auto& a : finalists) least = std::min(least, a.energy);
+    const auto before = [&](std::size_t x, std::size_t y) { // in the list of starts, then ARAP first
+        return order[x / models] != order[y / models] ? order[x / models] < order[y / models] : x % models < y % models;
+    };
     std::size_t chosen = finalists.size();
-    for (std::size_t at = 0; at < finalists.size(); ++at) {
-        const bool tie = finalists[at].energy <= least + 1e-6;
-        const auto before = [&](std::size_t x, std::size_t y) {
-            return order[x / models] != order[y / models] ? order[x / models] < order[y / models] : x % models < y % models;
-        };
-        if (tie && (chosen == finalists.size() || before(at, chosen))) chosen = at;
-    }
+    for (std::size_t at = 0; at < finalists.size(); ++at)
+        if (finalists[at].energy <= least + 1e-6 && (chosen == finalists.size() || before(at, chosen))) chosen = at;
     const std::size_t win = order[chosen / models];
     out.deformation = options.arap && chosen % models == 0 ? "arap" : "dirichlet";
     out.shells = schedules[chosen];
