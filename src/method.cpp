@@ -502,17 +502,28 @@ std::string noLevelsAdvice(const MethodResult& r, const MethodOptions& o, Side s
 } // namespace
 
 namespace {
+/// The dense fit from the sparse map on the inputs (transfer.h, DenseStageOptions).
+std::vector<int> fitFromAnchors(const Mesh& source, const Mesh& target, const MethodResult& r, const MethodOptions& o) {
+    DenseMapOptions dense;
+    dense.anchors = o.dense.anchors;
+    return denseMapFromAnchors(source, target, r.source_samples, r.target_samples, dense, o.dense.refinements).dense;
+}
+
 /// The paper's method, the seed of the refinement, as its named stages: the fields and level
 /// tables of each side (sweeps), the comparable levels (or the input meshes as they are), the
-/// sparse match, the anchors on the input meshes, the dense fit. Every path ends in the same
-/// two last stages; matchShapes() adds the refinement.
+/// sparse match, the anchors on the input meshes, and with `denseMap` the dense fit. Every path
+/// ends in the same last stages. matchShapes() asks for the dense fit only when the seed's map
+/// is the result (`--refine none`): the refinement needs the anchors alone.
 class Seed {
 public:
-    Seed(const Mesh& source, const Mesh& target, const MethodOptions& options, SweepCache* cache)
-        : source_(source), target_(target), options_(options), store_(cache ? *cache : local_) {
+    Seed(const Mesh& source, const Mesh& target, const MethodOptions& options, SweepCache* cache, bool denseMap)
+        : source_(source), target_(target), options_(options), store_(cache ? *cache : local_), denseMap_(denseMap) {
         mo_ = options.match;
         if (mo_.samples <= 0) mo_.samples = defaultSampleCount(std::max(source.vertices.size(), target.vertices.size()));
         mo_.dense_anchors = options.dense.anchors; // one dense fit on every path
+        // Matched as they are, the matcher's own full-resolution fit is the dense map: not
+        // needed when the refinement makes it (the samples and anchors are the same either way).
+        if (!denseMap_) mo_.full_resolution_dense = false;
         mo_.on_stage = [this](const std::string& name) { stage("match: " + name); };
         // A level surface must carry the samples: fewer vertices than this and it is a speck.
         minVertices_ = kVerticesPerSample * std::size_t(mo_.samples);
@@ -528,7 +539,7 @@ public:
         else
             sparseMatchOfLevels();
         anchorsOnInputs();
-        denseFit();
+        if (denseMap_) denseFit();
         return std::move(r_);
     }
 
@@ -792,6 +803,7 @@ private:
         for (const auto& ta : best.other_target_anchors)
             r_.other_anchors.push_back(
                 distinctPairs(best.source_anchors, ta, source_.vertices.size(), target_.vertices.size()));
+        if (!denseMap_) addSeconds(r_.seconds, "transfer", since(transferStart_)); // else with the dense fit
     }
 
     /// The dense map on the inputs, fitted from the anchors with DenseStageOptions. Matched as
@@ -802,11 +814,7 @@ private:
             r_.dense = r_.surface_match.dense;
             return;
         }
-        DenseMapOptions dense;
-        dense.anchors = options_.dense.anchors;
-        r_.dense = denseMapFromAnchors(source_, target_, r_.source_samples, r_.target_samples, dense,
-                                       options_.dense.refinements)
-                       .dense;
+        r_.dense = fitFromAnchors(source_, target_, r_, options_);
         addSeconds(r_.seconds, "transfer", since(transferStart_));
     }
 
@@ -821,6 +829,7 @@ private:
     Pair inner_, outer_;
     Pair* chosen_ = nullptr;
     Side side_ = Side::Inner;
+    bool denseMap_ = true;          ///< make the seed's dense map (denseFit)
     bool inputs_ = false;           ///< the sparse match was of the input meshes
     std::vector<LevelTrial> trials_;
     std::size_t pick_ = 0;
@@ -832,8 +841,9 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
     for (const auto& [a, b] : options.landmarks)
         if (a < 0 || b < 0 || std::size_t(a) >= source.vertices.size() || std::size_t(b) >= target.vertices.size())
             throw InputError("a landmark vertex is out of range");
-    MethodResult r = Seed(source, target, options, cache).run();
-    if (!r.found || options.refine.method == RefineMethod::None) return r;
+    const bool refine = options.refine.method != RefineMethod::None;
+    MethodResult r = Seed(source, target, options, cache, !refine).run();
+    if (!r.found || !refine) return r;
     throwIfCancelled(options.cancel);
     if (options.on_stage) options.on_stage("refine");
     std::vector<std::pair<int, int>> anchors = options.landmarks;
@@ -850,12 +860,13 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
     } catch (const Cancelled&) {
         throw;
     } catch (const std::exception& e) {
-        // A failed eigen-solve should not cost the user the seed's map.
+        // A failed eigen-solve should not cost the user a map: the seed's anchors fitted as on
+        // the levels path (matched as they are, --refine none has the matcher's own fit instead).
         r.warnings.push_back(std::string("the refinement failed (") + e.what() + "); the seed's map is kept");
+        r.dense = fitFromAnchors(source, target, r, options);
         return r;
     }
     r.refined = true;
-    r.seed_dense = std::move(r.dense);
     r.dense = r.refinement.dense;
     r.seed_target_samples = r.target_samples;
     for (std::size_t k = 0; k < r.source_samples.size(); ++k)

@@ -192,11 +192,13 @@ TEST_CASE("match and eval refuse what they cannot do, with exit code 2 and no ou
 TEST_CASE("match gives the same maps with one thread and with all") {
     TempDir dir;
     const std::string a = kData + "/figure_free.off", b = kData + "/figure_glued.off";
-    // 80 samples: matched as they are; 20: decimated (7.1K vertices > 2.5 × 40 × 20).
+    // 80 samples: matched as they are; 20: decimated (7.1K vertices > 2.5 × 40 × 20), with the
+    // matcher's full-resolution dense fit, which only the seed's map (--refine none) uses. The
+    // refinement's own determinism is the next test's.
     for (const std::string samples : {"80", "20"}) {
         for (const std::string threads : {"1", "2"}) {
             const auto r = runCli("match " + a + " " + b + " -o " + (dir / ("m" + threads + ".txt")) +
-                                      " --side none --samples " + samples + " --threads " + threads + " --json " +
+                                      " --side none --refine none --samples " + samples + " --threads " + threads + " --json " +
                                       (dir / ("j" + threads + ".json")),
                                   dir);
             REQUIRE(r.code == 0);

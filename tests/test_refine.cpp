@@ -214,8 +214,7 @@ TEST_CASE("the method with the refinement: the glued figure's parts kept, and no
     REQUIRE(refined.found);
     REQUIRE(refined.refined);
     CHECK(!seed.refined);
-    CHECK(refined.seed_dense == seed.dense); // the seed is the paper's map, unchanged
-    CHECK(refined.seed_target_samples == seed.target_samples);
+    CHECK(refined.seed_target_samples == seed.target_samples); // the seed is the paper's, unchanged
     CHECK(refined.source_samples == seed.source_samples);
     for (std::size_t k = 0; k < refined.source_samples.size(); ++k)
         CHECK(refined.target_samples[k] == refined.dense[std::size_t(refined.source_samples[k])]);

@@ -3,10 +3,10 @@
 // matchShapes() voxelizes both meshes, solves the deflation (inner) or inflation (outer)
 // field of each, sweeps their level surfaces, selects the comparable pair of levels
 // (select.h), matches the two selected level surfaces with the EM matcher (match.h), carries
-// the matched samples to the input meshes by closest vertices (the paper's sparse map) and
-// makes the map dense on the input meshes from those anchors (transfer.h): the seed. Then, by
-// default, refine.h's smooth-shell refinement re-estimates every vertex on the input meshes
-// from the seed's anchors (RefineMethod::None keeps the seed: the paper as published).
+// the matched samples to the input meshes by closest vertices (the paper's sparse map): the
+// seed. By default refine.h's smooth-shell refinement then makes the dense map on the input
+// meshes from the seed's anchors; with RefineMethod::None the dense map is fitted from those
+// anchors (transfer.h): the paper as published.
 // User landmarks, when given, seed the refinement in place of the method's anchors.
 //
 // Side: SideMode::Auto applies select.h's chooseSide() rule (inner sweeps first; the outer
@@ -201,10 +201,11 @@ struct MethodResult {
     /// first: the refinement tries each as a start.
     std::vector<std::vector<std::pair<int, int>>> other_anchors;
     /// The refinement (refined = false: none ran, dense is the seed). When it ran, dense and
-    /// the sparse map's target_samples are the refined map's, and the seed's are kept here.
+    /// the sparse map's target_samples are the refined map's, and the seed's target samples are
+    /// kept here; the seed's dense map is then not made (the refinement needs its anchors only).
     bool refined = false;
     Refinement refinement;
-    std::vector<int> seed_dense, seed_target_samples;
+    std::vector<int> seed_target_samples;
     std::vector<std::pair<std::string, double>> seconds; ///< per stage, in order
 };
 
