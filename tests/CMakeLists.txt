@@ -29,13 +29,15 @@ target_compile_definitions(topomatch_tests PRIVATE
   TOPOMATCH_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   TOPOMATCH_FUZZ_DIR="${PROJECT_SOURCE_DIR}/tests/fuzz")
 add_dependencies(topomatch_tests topomatch_cli)
-doctest_discover_tests(topomatch_tests)
+# Test suites become ctest labels: "slow" marks the end-to-end runs the sanitized build leaves out.
+doctest_discover_tests(topomatch_tests ADD_LABELS 1)
 
 # The bad-input table: every case exits as it must with one line on stderr and leaves no file.
 add_test(NAME bad_inputs COMMAND bash ${PROJECT_SOURCE_DIR}/tools/bad_inputs.sh $<TARGET_FILE:topomatch_cli>)
 
 # Four shards at once on one field cache (no Slurm): each field solved once, merge = one process.
 add_test(NAME concurrent_shards COMMAND bash ${PROJECT_SOURCE_DIR}/tools/test_shards.sh $<TARGET_FILE:topomatch_cli>)
+set_tests_properties(concurrent_shards PROPERTIES LABELS slow)
 
 # The Python module's tests (pytest), when the module is built and pytest is there.
 if(TARGET _topomatch)

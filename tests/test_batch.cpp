@@ -73,7 +73,7 @@ TEST_CASE("the pairs file: paths from its folder, default names, and its errors 
     CHECK_THROWS_AS(readPairs(dir / "none.tsv"), InputError);
 }
 
-TEST_CASE("a batch solves each field once, scores the pairs with truth, and resumes where it stopped") {
+TEST_CASE("a batch solves each field once and scores the pairs with truth and resumes where it stopped" * doctest::test_suite("slow")) {
     testutil::TempDir dir;
     const auto pairs = readPairs(writeList(dir));
     fs::create_directory(dir / "out");

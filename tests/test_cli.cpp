@@ -189,7 +189,7 @@ TEST_CASE("match and eval refuse what they cannot do, with exit code 2 and no ou
     CHECK(r.err.find("bad.txt:3") != std::string::npos);
 }
 
-TEST_CASE("match gives the same maps with one thread and with all") {
+TEST_CASE("match gives the same maps with one thread and with all" * doctest::test_suite("slow")) {
     TempDir dir;
     const std::string a = kData + "/figure_free.off", b = kData + "/figure_glued.off";
     // 80 samples: matched as they are; 20: decimated (7.1K vertices > 2.5 × 40 × 20), with the
@@ -209,7 +209,7 @@ TEST_CASE("match gives the same maps with one thread and with all") {
     }
 }
 
-TEST_CASE("the whole method gives byte-identical maps, pictures and reports (timings aside) with 1 and 2 threads") {
+TEST_CASE("the whole method gives byte-identical maps and pictures and reports (timings aside) with 1 and 2 threads" * doctest::test_suite("slow")) {
     TempDir dir;
     const std::string glued = kData + "/figure_glued.off", free = kData + "/figure_free.off";
     nlohmann::json reports[2];
@@ -266,7 +266,7 @@ TEST_CASE("an interrupted match leaves no map, no picture and no temporary file"
     }
 }
 
-TEST_CASE("match runs the whole method: side, levels, cache, pictures, and exit 1 without comparable levels") {
+TEST_CASE("match runs the whole method (side and levels with a cache and pictures) and exits 1 without comparable levels" * doctest::test_suite("slow")) {
     TempDir dir;
     const std::string glued = kData + "/figure_glued.off", free = kData + "/figure_free.off";
     std::filesystem::create_directory(dir / "cache");
@@ -325,7 +325,7 @@ TEST_CASE("match runs the whole method: side, levels, cache, pictures, and exit 
     CHECK(r.err.find("--side outer finds genus 0 at t = ") != std::string::npos);
 }
 
-TEST_CASE("batch: a summary of every pair, resumed on a second run, and bad lists refused") {
+TEST_CASE("batch: a summary of every pair that a second run resumes and bad lists refused" * doctest::test_suite("slow")) {
     TempDir dir;
     std::ofstream(dir / "pairs.tsv") << kData + "/figure_glued.off " + kData + "/figure_free.off g-f\n" +
                                             kData + "/torus.off " + kData + "/torus.off t-t identity\n";
@@ -364,7 +364,7 @@ TEST_CASE("batch: a summary of every pair, resumed on a second run, and bad list
     CHECK(testutil::readFile(dir / "out/self.txt").find("torus.off") != std::string::npos);
 }
 
-TEST_CASE("no output replaces an input, and output folders are made") {
+TEST_CASE("no output replaces an input and output folders are made" * doctest::test_suite("slow")) {
     TempDir dir;
     namespace fs = std::filesystem;
     fs::copy_file(kData + "/sphere.off", dir / "a.off");
@@ -413,7 +413,7 @@ TEST_CASE("no output replaces an input, and output folders are made") {
     CHECK(fs::exists(dir / "levels/b/level_0.500.ply"));
 }
 
-TEST_CASE("eval refuses a map made for other meshes") {
+TEST_CASE("eval refuses a map made for other meshes" * doctest::test_suite("slow")) {
     TempDir dir;
     const std::string s = kData + "/figure_free.off", t = kData + "/figure_glued.off", other = kData + "/sphere.off";
     REQUIRE(runCli("match " + s + " " + t + " -o " + (dir / "m.txt") + " --side none --samples 30 -q", dir).code == 0);

@@ -84,7 +84,7 @@ TEST_CASE("glued hands: deflation frees the arms, and the map keeps every part o
     CHECK(swapped < 0.05);
 }
 
-TEST_CASE("the demo pair at the paper's defaults: arms map to the arms of the same side") {
+TEST_CASE("the demo pair at the paper's defaults: arms map to the arms of the same side" * doctest::test_suite("slow")) {
     const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
     MethodOptions paper;
     paper.refine.method = RefineMethod::None;
@@ -113,7 +113,7 @@ TEST_CASE("the demo pair at the paper's defaults: arms map to the arms of the sa
     CHECK(feet > 0.8);
 }
 
-TEST_CASE("levels by consensus: several levels of the first genus matched, the first kept unless outvoted") {
+TEST_CASE("levels by consensus: several levels of the first genus matched and the first kept unless outvoted" * doctest::test_suite("slow")) {
     const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
     const MethodResult first = matchShapes(glued, free, small());
     MethodOptions o = small();
@@ -223,7 +223,7 @@ TEST_CASE("the field cache: each field solved once, read back from disk, a damag
     CHECK(sweepKey(glued, Side::Outer, o) != key);
 }
 
-TEST_CASE("tiny, huge and far-away coordinates: the same levels and a map as good") {
+TEST_CASE("tiny or huge or far-away coordinates: the same levels and a map as good" * doctest::test_suite("slow")) {
     const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
     MethodOptions o = small();
     o.side = SideMode::Inner;

@@ -64,7 +64,7 @@ std::vector<std::pair<int, int>> noisyAnchors(std::size_t n) {
 
 } // namespace
 
-TEST_CASE("a re-posed figure: a seed with 40% wrong anchors is refined to the truth") {
+TEST_CASE("a re-posed figure: a seed with 40% wrong anchors is refined to the truth" * doctest::test_suite("slow")) {
     const Mesh figure = readMesh(kData + "/figure_free.off");
     const Mesh copy = reposed(figure);
     const auto anchors = noisyAnchors(figure.vertices.size());
@@ -86,7 +86,7 @@ TEST_CASE("a re-posed figure: a seed with 40% wrong anchors is refined to the tr
     CHECK(refined < 0.03);
 }
 
-TEST_CASE("a mirrored seed: the refinement finds the unmirrored map") {
+TEST_CASE("a mirrored seed: the refinement finds the unmirrored map" * doctest::test_suite("slow")) {
     const Mesh figure = readMesh(kData + "/figure_free.off");
     const Mesh copy = reposed(figure);
     // Each anchor sent to the vertex nearest its mirror image x → −x: left and right swapped.
@@ -113,7 +113,7 @@ TEST_CASE("a mirrored seed: the refinement finds the unmirrored map") {
     CHECK(refined < 0.03);
 }
 
-TEST_CASE("a wrong seed and a right alternative (another EM family): the alternative's start wins") {
+TEST_CASE("a wrong seed and a right alternative (another EM family): the alternative's start wins" * doctest::test_suite("slow")) {
     const Mesh figure = readMesh(kData + "/figure_free.off");
     const Mesh copy = reposed(figure);
     // The seed: each anchor sent to the vertex nearest its image under a half turn about the
@@ -145,7 +145,7 @@ TEST_CASE("a wrong seed and a right alternative (another EM family): the alterna
     CHECK(refined < 0.03);
 }
 
-TEST_CASE("an arm raised by a right angle: the as-rigid-as-possible deformation follows it") {
+TEST_CASE("an arm raised by a right angle: the as-rigid-as-possible deformation follows it" * doctest::test_suite("slow")) {
     const Mesh figure = readMesh(kData + "/figure_free.off");
     const Mesh copy = reposed(figure, M_PI / 2);
     std::vector<std::pair<int, int>> anchors; // true anchors, every 100th vertex
@@ -164,7 +164,7 @@ TEST_CASE("an arm raised by a right angle: the as-rigid-as-possible deformation 
     CHECK(arap < smooth);
 }
 
-TEST_CASE("open meshes with several components and unequal vertex counts") {
+TEST_CASE("open meshes with several components and unequal vertex counts" * doctest::test_suite("slow")) {
     const Mesh figure = readMesh(kData + "/figure_free.off");
     Mesh open = figure;
     // A hole: the faces of the head's top; and a small ball beside the figure.
@@ -202,7 +202,7 @@ TEST_CASE("bad anchors and meshes are refused") {
     CHECK_THROWS_AS(parseRefineMethod("icp"), InputError);
 }
 
-TEST_CASE("the method with the refinement: the glued figure's parts kept, and none gives the seed") {
+TEST_CASE("the method with the refinement keeps the glued figure's parts and none gives the seed" * doctest::test_suite("slow")) {
     const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
     MethodOptions o;
     o.fields.voxels = 40000;

@@ -2,6 +2,12 @@
 # The test suite under AddressSanitizer + UndefinedBehaviorSanitizer (GCC), in build-asan/.
 #   bash tools/sanitize.sh
 # Any sanitizer report fails the run (UBSan does not recover; ASan aborts on its first error).
+# The tests labelled "slow" are left out: end-to-end runs of 25 s and more (the thread-count
+# comparisons, the refinement on re-posed figures, the batch with resumes), which take 10 to 30
+# times as long sanitized; one of them ran past its 1500 s time-out. What they run is still
+# run sanitized by "match and eval: a figure onto itself" (the whole method and the refinement
+# through the CLI), "glued hands" and "a ring cut open" (deflated and inflated, both refined),
+# the refinement's refusals and bad_inputs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 flags="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
@@ -11,4 +17,4 @@ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTOPOMATCH_
 cmake --build build-asan -j "$(nproc)"
 export ASAN_OPTIONS=abort_on_error=1:detect_leaks=1:strict_string_checks=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-ctest --test-dir build-asan --output-on-failure -j 2 --timeout 1500
+ctest --test-dir build-asan --output-on-failure -j 2 --timeout 1500 -LE slow
