@@ -520,7 +520,7 @@ public:
         : source_(source), target_(target), options_(options), store_(cache ? *cache : local_), denseMap_(denseMap) {
         mo_ = options.match;
         if (mo_.samples <= 0) mo_.samples = defaultSampleCount(std::max(source.vertices.size(), target.vertices.size()));
-        mo_.dense_anchors = options.dense.anchors; // one dense fit on every path
+        mo_.dense_anchors = options.dense.anchors; // the seed's dense fit alike on every path
         // Matched as they are, the matcher's own full-resolution fit is the dense map: not
         // needed when the refinement makes it (the samples and anchors are the same either way).
         if (!denseMap_) mo_.full_resolution_dense = false;
@@ -862,8 +862,11 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
     } catch (const std::exception& e) {
         // A failed eigen-solve should not cost the user a map: the seed's anchors fitted as on
         // the levels path (matched as they are, --refine none has the matcher's own fit instead).
-        r.warnings.push_back(std::string("the refinement failed (") + e.what() + "); the seed's map is kept");
+        r.warnings.push_back(std::string("the refinement failed (") + e.what() +
+                             "); the dense map is fitted from the seed's anchors instead");
+        const auto start = Clock::now();
         r.dense = fitFromAnchors(source, target, r, options);
+        addSeconds(r.seconds, "transfer", since(start));
         return r;
     }
     r.refined = true;

@@ -30,7 +30,9 @@ target_compile_definitions(topomatch_tests PRIVATE
   TOPOMATCH_FUZZ_DIR="${PROJECT_SOURCE_DIR}/tests/fuzz")
 add_dependencies(topomatch_tests topomatch_cli)
 # Test suites become ctest labels: "slow" marks the end-to-end runs the sanitized build leaves out.
-doctest_discover_tests(topomatch_tests ADD_LABELS 1)
+# No ',' or ';' in test names: doctest 2.4.9 looks the labels up without escaping commas, and a
+# ';' splits a name into two tests that match nothing. A test that runs no test case fails.
+doctest_discover_tests(topomatch_tests ADD_LABELS 1 PROPERTIES FAIL_REGULAR_EXPRESSION "test cases: +0 [|]")
 
 # The bad-input table: every case exits as it must with one line on stderr and leaves no file.
 add_test(NAME bad_inputs COMMAND bash ${PROJECT_SOURCE_DIR}/tools/bad_inputs.sh $<TARGET_FILE:topomatch_cli>)

@@ -262,7 +262,7 @@ TEST_CASE("the shard from --shard, from a Slurm array task or from a Kubernetes 
     CHECK((s.index == 3 && s.count == 4 && s.source == "JOB_COMPLETION_INDEX"));
 }
 
-TEST_CASE("a batch run in shards and merged gives the one-process summary and maps; missing pairs are listed") {
+TEST_CASE("a batch run in shards and merged gives the one-process summary and maps and lists the missing pairs" * doctest::test_suite("slow")) {
     testutil::TempDir dir;
     const auto pairs = readPairs(writeList(dir));
     const std::string whole = dir / "whole", parts = dir / "parts";

@@ -29,7 +29,7 @@ Error greatCircleError(const Mesh& m, const std::vector<double>& d, int source) 
 }
 } // namespace
 
-TEST_CASE("fast marching is within 1% of great circles on a sphere; edge Dijkstra is not") {
+TEST_CASE("fast marching is within 1% of great circles on a sphere but edge Dijkstra is not") {
     const Mesh m = makeSphere(1.0, 5); // 10242 vertices
     const GeodesicSolver fmm(m), dijkstra(m, GeodesicSolver::Method::EdgeDijkstra);
     const Error ef = greatCircleError(m, fmm.distances({0}), 0);

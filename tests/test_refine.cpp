@@ -202,6 +202,36 @@ TEST_CASE("bad anchors and meshes are refused") {
     CHECK_THROWS_AS(parseRefineMethod("icp"), InputError);
 }
 
+TEST_CASE("the method refines from the seed's anchors and families as they are on small copies") {
+    // Deflated (the glued figure): the seed's dense fit is not made when the refinement runs,
+    // and the refinement gets exactly the anchors and the other families of --refine none.
+    const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
+    MethodOptions o;
+    o.fields.voxels = 40000;
+    o.fields.outer_voxels = 80000;
+    o.match.samples = 40;
+    o.refine.max_vertices = 1000;
+    o.refine.hypothesis_vertices = 400;
+    o.refine.last_shell = 60;
+    const MethodResult refined = matchShapes(glued, free, o);
+    MethodOptions none = o;
+    none.refine.method = RefineMethod::None;
+    const MethodResult seed = matchShapes(glued, free, none);
+    REQUIRE(refined.refined);
+    REQUIRE(seed.found);
+    CHECK(refined.side == "inner");
+    CHECK(seed.dense.size() == glued.vertices.size());
+    CHECK(refined.seed_target_samples == seed.target_samples);
+    CHECK(refined.other_anchors == seed.other_anchors);
+    std::vector<std::pair<int, int>> anchors;
+    for (std::size_t k = 0; k < seed.source_samples.size(); ++k)
+        anchors.emplace_back(seed.source_samples[k], seed.target_samples[k]);
+    const Refinement direct = refineMap(glued, free, anchors, o.refine, seed.other_anchors);
+    CHECK(direct.dense == refined.dense);
+    REQUIRE(refined.dense.size() == glued.vertices.size());
+    for (int w : refined.dense) REQUIRE((w >= 0 && std::size_t(w) < free.vertices.size()));
+}
+
 TEST_CASE("the method with the refinement keeps the glued figure's parts and none gives the seed" * doctest::test_suite("slow")) {
     const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
     MethodOptions o;

@@ -5,9 +5,10 @@
 # The tests labelled "slow" are left out: end-to-end runs of 25 s and more (the thread-count
 # comparisons, the refinement on re-posed figures, the batch with resumes), which take 10 to 30
 # times as long sanitized; one of them ran past its 1500 s time-out. What they run is still
-# run sanitized by "match and eval: a figure onto itself" (the whole method and the refinement
-# through the CLI), "glued hands" and "a ring cut open" (deflated and inflated, both refined),
-# the refinement's refusals and bad_inputs.
+# run sanitized on small sizes: the method deflated and inflated ("glued hands", "a ring cut
+# open"), the refinement from a deflated seed ("the method refines from the seed's anchors"),
+# the matcher, the refinement and eval through the CLI ("match and eval: a figure onto
+# itself", --side none), the refinement's refusals and bad_inputs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 flags="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"

@@ -88,8 +88,9 @@ struct LevelStageOptions {
     double consensus_spacing = 0.04;                   ///< in t between them
 };
 
-/// The dense map on the input meshes from the sparse map's anchors (transfer.h): the same
-/// fit on every path of the method (matched levels, or the input meshes as they are).
+/// The seed's dense map on the input meshes from the sparse map's anchors (transfer.h), made
+/// when it is the result (RefineMethod::None, or a failed refinement): the same fit on every
+/// path of the method (matched levels, or the input meshes as they are).
 struct DenseStageOptions {
     int anchors = defaults::dense_anchors;             ///< matched samples each vertex is fitted to
     int refinements = 1;                               ///< moved-anchor refits on the inputs (levels path)
@@ -200,9 +201,10 @@ struct MethodResult {
     /// front and back swapped) on the input meshes, as (source, target) vertex pairs, best ranked
     /// first: the refinement tries each as a start.
     std::vector<std::vector<std::pair<int, int>>> other_anchors;
-    /// The refinement (refined = false: none ran, dense is the seed). When it ran, dense and
-    /// the sparse map's target_samples are the refined map's, and the seed's target samples are
-    /// kept here; the seed's dense map is then not made (the refinement needs its anchors only).
+    /// The refinement (refined = false: none ran or it failed (see warnings), and dense is
+    /// fitted from the seed's anchors). When it ran, dense and the sparse map's target_samples
+    /// are the refined map's, and the seed's target samples are kept here; the seed's own dense
+    /// fit is then not made (the refinement needs its anchors only).
     bool refined = false;
     Refinement refinement;
     std::vector<int> seed_target_samples;
