@@ -789,7 +789,7 @@ private:
             return;
         }
         stage("transfer");
-        transferStart_ = Clock::now();
+        const auto start = Clock::now();
         LevelTrial& best = trials_[pick_];
         carryToInputs(best, source_, target_);
         r_.source_surface = std::move(best.source_surface);
@@ -803,7 +803,7 @@ private:
         for (const auto& ta : best.other_target_anchors)
             r_.other_anchors.push_back(
                 distinctPairs(best.source_anchors, ta, source_.vertices.size(), target_.vertices.size()));
-        if (!denseMap_) addSeconds(r_.seconds, "transfer", since(transferStart_)); // else with the dense fit
+        addSeconds(r_.seconds, "transfer", since(start));
     }
 
     /// The dense map on the inputs, fitted from the anchors with DenseStageOptions. Matched as
@@ -814,8 +814,9 @@ private:
             r_.dense = r_.surface_match.dense;
             return;
         }
+        const auto start = Clock::now();
         r_.dense = fitFromAnchors(source_, target_, r_, options_);
-        addSeconds(r_.seconds, "transfer", since(transferStart_));
+        addSeconds(r_.seconds, "transfer", since(start));
     }
 
     const Mesh& source_;
@@ -833,7 +834,6 @@ private:
     bool inputs_ = false;           ///< the sparse match was of the input meshes
     std::vector<LevelTrial> trials_;
     std::size_t pick_ = 0;
-    Clock::time_point transferStart_;
 };
 } // namespace
 
