@@ -790,7 +790,7 @@ Domain sideDomain(const Voxelization& vox, const FieldOptions& opt, openvdb::Coo
                           "the %s field needs about %.3g GB for %.3gM voxels, more than the %.3g GB allowed "
                           "(use fewer --voxels, a smaller --padding, or raise --max-memory)",
                           sideName(opt.side), bytes / 1e9, unknowns / 1e6, double(opt.max_memory) / 1e9);
-            throw InputError(msg);
+            throw MemoryLimitError(msg);
         }
     };
     if (opt.side == Side::Inner) {

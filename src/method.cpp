@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -552,19 +553,48 @@ private:
         if (options_.on_stage) options_.on_stage(name);
     }
 
+    /// work(k, options) for the source (k = 0) and the target (1) side by side: the fields have
+    /// serial parts, so two at once keep both cores busier than one after the other. Each gets
+    /// half the memory limit; one refused for memory under its half runs again alone with the
+    /// whole (the other's field is in the store by then). Errors are rethrown the source's
+    /// first, whatever finished first, InputErrors as the ShapeError of their mesh.
+    template <class Work> void bothShapes(const Work& work) {
+        MethodOptions half = options_;
+        half.fields.max_memory /= 2;
+        std::exception_ptr failed[2];
+        const auto attempt = [&](int k, const MethodOptions& o) {
+            try {
+                failed[k] = nullptr;
+                work(k, o);
+            } catch (...) {
+                failed[k] = std::current_exception();
+            }
+        };
+        tbb::parallel_invoke([&] { attempt(0, half); }, [&] { attempt(1, half); });
+        for (int k = 0; k < 2; ++k)
+            if (failed[k] && options_.fields.max_memory > 0) try {
+                    std::rethrow_exception(failed[k]);
+                } catch (const MemoryLimitError&) {
+                    attempt(k, options_);
+                } catch (...) {
+                }
+        for (int k = 0; k < 2; ++k)
+            if (failed[k]) try {
+                    std::rethrow_exception(failed[k]);
+                } catch (const ShapeError&) {
+                    throw;
+                } catch (const InputError& e) {
+                    throw ShapeError(k, e.what());
+                }
+    }
+
     /// Sweeps: both shapes' fields on one side with their first levels (the result keeps the
     /// fields' figures, not their grids).
     Pair sweeps(Side side) {
         stage(std::string(side == Side::Inner ? "inner" : "outer") + " fields");
         const auto start = Clock::now();
         ShapeSweep a, b;
-        for (int k = 0; k < 2; ++k) try {
-                (k == 0 ? a : b) = store_.get(k == 0 ? source_ : target_, side, options_);
-            } catch (const ShapeError&) {
-                throw;
-            } catch (const InputError& e) {
-                throw ShapeError(k, e.what());
-            }
+        bothShapes([&](int k, const MethodOptions& o) { (k == 0 ? a : b) = store_.get(k == 0 ? source_ : target_, side, o); });
         addSeconds(r_.seconds, std::string(side == Side::Inner ? "inner" : "outer") + " fields", since(start));
         for (auto [s, who] : {std::pair{&a, "source "}, std::pair{&b, "target "}}) {
             ShapeSweep kept = *s;
@@ -596,8 +626,9 @@ private:
 
     void grow(Side side, Pair& sw, std::size_t count) {
         const auto start = Clock::now();
-        sw.first.levels = store_.levels(source_, side, options_, count);
-        sw.second.levels = store_.levels(target_, side, options_, count);
+        bothShapes([&](int k, const MethodOptions& o) {
+            (k == 0 ? sw.first : sw.second).levels = store_.levels(k == 0 ? source_ : target_, side, o, count);
+        });
         addSeconds(r_.seconds, std::string(sideName(side)) + " levels", since(start));
     }
 

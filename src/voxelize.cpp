@@ -595,7 +595,7 @@ Voxelization voxelize(const Mesh& input, const VoxelizeOptions& opt) {
                           "voxelizing needs about %.3g GB for %.4g million interior voxels, more than the %.3g GB "
                           "allowed (use fewer --voxels or raise --max-memory)",
                           bytes / 1e9, expected / 1e6, double(opt.max_memory) / 1e9);
-            throw InputError(msg);
+            throw MemoryLimitError(msg);
         }
     }
     if (extent / h > 8192.0) {

@@ -223,6 +223,32 @@ TEST_CASE("the field cache: each field solved once, read back from disk, a damag
     CHECK(sweepKey(glued, Side::Outer, o) != key);
 }
 
+TEST_CASE("both shapes' fields solved at once keep to the memory limit: one that fits alone still runs") {
+    const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
+    MethodOptions o = small();
+    o.side = SideMode::Inner;
+    const MethodResult unlimited = matchShapes(glued, free, o);
+    REQUIRE(unlimited.found);
+    // Each inner field of 40000 voxels needs about 6 MB (voxelize.h, field.h): with 8 MB the
+    // two refuse to run at once on halves of it, then each runs alone with all of it.
+    o.fields.max_memory = 8000000;
+    SweepCache cache;
+    const MethodResult r = matchShapes(glued, free, o, &cache);
+    CHECK(cache.computed() == 2);
+    CHECK(r.dense == unlimited.dense);
+    // With 4 MB neither fits: the source is named, whichever failed first.
+    o.fields.max_memory = 4000000;
+    for (int run = 0; run < 3; ++run) {
+        try {
+            matchShapes(glued, free, o);
+            FAIL("no error");
+        } catch (const ShapeError& e) {
+            CHECK(e.shape == 0);
+            CHECK(std::string(e.what()).find("allowed") != std::string::npos);
+        }
+    }
+}
+
 TEST_CASE("tiny or huge or far-away coordinates: the same levels and a map as good" * doctest::test_suite("slow")) {
     const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
     MethodOptions o = small();

@@ -30,6 +30,12 @@ struct InputError : std::runtime_error {
     using std::runtime_error::runtime_error;
 };
 
+/// A job refused before it starts because it would need more memory than allowed
+/// (`--max-memory`); thrown by the voxelizer and the field solver.
+struct MemoryLimitError : InputError {
+    using InputError::InputError;
+};
+
 /// A long call stopped because its caller asked (a `cancel` flag in the options was set):
 /// thrown at the call's next check (a stage, a solver iteration, a shell), nothing written.
 struct Cancelled : std::runtime_error {
