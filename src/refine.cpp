@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <numeric>
 
 namespace topomatch {
@@ -118,23 +119,90 @@ struct Points {
 };
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Points>, Points, -1, std::size_t>;
 
-/// For each row of `queries`, the nearest row of `points` and the distance to it.
-void nearest(const RowMatrix& points, const RowMatrix& queries, std::vector<int>& index, std::vector<double>& distance) {
-    Points adaptor{&points};
-    Tree tree(int(points.cols()), adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(12));
-    tree.buildIndex();
-    index.assign(std::size_t(queries.rows()), 0);
-    distance.assign(std::size_t(queries.rows()), 0.0);
-    tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, queries.rows(), 64), [&](const auto& r) {
-        for (Eigen::Index q = r.begin(); q < r.end(); ++q) {
-            std::size_t at = 0;
-            double d2 = 0.0;
-            tree.knnSearch(queries.row(q).data(), 1, &at, &d2);
-            index[std::size_t(q)] = int(at);
-            distance[std::size_t(q)] = std::sqrt(std::max(d2, 0.0));
-        }
-    });
+/// A k-d tree over the rows of a matrix, which it keeps (neither copied nor moved: the tree
+/// points into it).
+class RowTree {
+public:
+    explicit RowTree(RowMatrix rows)
+        : rows_(std::move(rows)), adaptor_{&rows_},
+          // Leaves of 20: in 16 dimensions about 10% faster to build and search than of 12,
+          // and the same nearest rows (an exact search either way).
+          tree_(int(rows_.cols()), adaptor_, nanoflann::KDTreeSingleIndexAdaptorParams(20)) {
+        tree_.buildIndex();
+    }
+    RowTree(const RowTree&) = delete;
+    RowTree& operator=(const RowTree&) = delete;
+
+    const RowMatrix& rows() const { return rows_; }
+
+    /// For each row of `queries`, the nearest row and the distance to it.
+    void nearest(const RowMatrix& queries, std::vector<int>& index, std::vector<double>& distance) const {
+        index.assign(std::size_t(queries.rows()), 0);
+        distance.assign(std::size_t(queries.rows()), 0.0);
+        tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, queries.rows(), 64), [&](const auto& r) {
+            for (Eigen::Index q = r.begin(); q < r.end(); ++q) {
+                std::size_t at = 0;
+                double d2 = 0.0;
+                tree_.knnSearch(queries.row(q).data(), 1, &at, &d2);
+                index[std::size_t(q)] = int(at);
+                distance[std::size_t(q)] = std::sqrt(std::max(d2, 0.0));
+            }
+        });
+    }
+
+private:
+    RowMatrix rows_;
+    Points adaptor_;
+    Tree tree_;
+};
+
+/// The target's half of a round at shell k, the same for every start: the target's positions
+/// (its shell, or the mesh itself for the last rounds) and its product-space rows in a k-d tree,
+/// without spectral coordinates (a start's first round, before it has a C) or with s of them.
+struct TargetRows {
+    Eigen::MatrixXd positions;
+    std::unique_ptr<const RowTree> plain, spectral;
+};
+
+TargetRows targetRows(const Shape& t, int k, bool detail, bool plain, const RefineOptions& o) {
+    TargetRows out;
+    const auto Qk = t.phi.leftCols(k);
+    out.positions = detail ? t.X : Eigen::MatrixXd(Qk * (Qk.transpose() * (t.mass.asDiagonal() * t.X)));
+    const RowMatrix normals = vertexNormals(t.dec.mesh, out.positions);
+    const auto rows = [&](int s) {
+        RowMatrix f(out.positions.rows(), 6 + s);
+        f.leftCols(3) = out.positions;
+        f.middleCols(3, 3) = o.normal_weight * normals;
+        if (s > 0) f.rightCols(s) = o.spectral_weight * t.phi.middleCols(1, s);
+        return std::make_unique<const RowTree>(std::move(f));
+    };
+    if (plain) out.plain = rows(0);
+    out.spectral = rows(std::min<int>(o.spectral_dimensions, k - 1));
+    return out;
 }
+
+/// targetRows() of every shell of a schedule and of the mesh itself, made once for all the
+/// starts aligned on one pair of copies.
+class TargetSide {
+public:
+    TargetSide(const Shape& t, const std::vector<int>& shells, const RefineOptions& o) : shells_(shells) {
+        rows_.resize(shells.size() + 1);
+        tbb::parallel_for(std::size_t(0), rows_.size(), [&](std::size_t i) {
+            const bool detail = i == shells.size();
+            rows_[i] = targetRows(t, detail ? shells.back() : shells[i], detail, i == 0, o);
+        });
+    }
+    /// The rows of shell k (detail: of the mesh itself), or nullptr when not made.
+    const TargetRows* find(int k, bool detail) const {
+        if (detail) return k == shells_.back() ? &rows_.back() : nullptr;
+        const auto at = std::find(shells_.begin(), shells_.end(), k);
+        return at == shells_.end() ? nullptr : &rows_[std::size_t(at - shells_.begin())];
+    }
+
+private:
+    std::vector<int> shells_;
+    std::vector<TargetRows> rows_;
+};
 
 /// The rotation (det +1) nearest to H = U Σ Vᵀ: U D Vᵀ, D flipping the last axis if needed.
 Eigen::Matrix3d properRotation(const Eigen::Matrix3d& H) {
@@ -231,12 +299,14 @@ struct Alignment {
 
 class Aligner {
 public:
+    /// `targets`: the target's rows made beforehand (TargetSide), or nullptr.
     Aligner(const Shape& s, const Shape& t, const std::vector<std::vector<std::pair<int, int>>>& anchors,
-            const RefineOptions& o)
-        : S_(s), T_(t), anchorSets_(anchors), o_(o) {
-        K_ = int(std::min(S_.phi.cols(), T_.phi.cols()));
+            const RefineOptions& o, const TargetSide* targets = nullptr)
+        : S_(s), T_(t), anchorSets_(anchors), o_(o), targets_(targets) {
+        K_ = maxShell(s, t);
     }
 
+    static int maxShell(const Shape& s, const Shape& t) { return int(std::min(s.phi.cols(), t.phi.cols())); }
     int maxShell() const { return K_; }
 
     void start(Alignment& a) const {
@@ -253,22 +323,23 @@ public:
         const auto Pk = S_.phi.leftCols(k);
         const auto Qk = T_.phi.leftCols(k);
         const Eigen::MatrixXd base = detail ? a.posed : Eigen::MatrixXd(Pk * a.coef.topRows(k));
-        const Eigen::MatrixXd target = detail ? T_.X : Eigen::MatrixXd(Qk * (T_.phi.leftCols(k).transpose() * (T_.mass.asDiagonal() * T_.X)));
+        const TargetRows* made = targets_ ? targets_->find(k, detail) : nullptr;
+        TargetRows here;
+        if (!made || (!a.hasC && !made->plain)) here = targetRows(T_, k, detail, !a.hasC, o_), made = &here;
+        const Eigen::MatrixXd& target = made->positions;
+        const RowTree& targetTree = a.hasC ? *made->spectral : *made->plain;
         const Eigen::MatrixXd P = base + Pk * a.tau.topRows(k);
-        const RowMatrix Ns = vertexNormals(S_.dec.mesh, P), Nt = vertexNormals(T_.dec.mesh, target);
+        const RowMatrix Ns = vertexNormals(S_.dec.mesh, P);
         const int s = a.hasC ? std::min<int>(o_.spectral_dimensions, k - 1) : 0;
-        RowMatrix fs(n, 6 + s), ft(m, 6 + s);
+        RowMatrix fs(n, 6 + s);
         fs.leftCols(3) = P;
         fs.middleCols(3, 3) = o_.normal_weight * Ns;
-        ft.leftCols(3) = target;
-        ft.middleCols(3, 3) = o_.normal_weight * Nt;
-        if (s > 0) {
-            fs.rightCols(s) = o_.spectral_weight * (Pk * a.C.block(1, 0, s, k).transpose());
-            ft.rightCols(s) = o_.spectral_weight * T_.phi.middleCols(1, s);
-        }
+        if (s > 0) fs.rightCols(s) = o_.spectral_weight * (Pk * a.C.block(1, 0, s, k).transpose());
+        const RowTree sourceTree(std::move(fs));
         std::vector<int> fwd, bwd;
         std::vector<double> df, db;
-        tbb::parallel_invoke([&] { nearest(ft, fs, fwd, df); }, [&] { nearest(fs, ft, bwd, db); });
+        tbb::parallel_invoke([&] { targetTree.nearest(sourceTree.rows(), fwd, df); },
+                             [&] { sourceTree.nearest(targetTree.rows(), bwd, db); });
         double energy = 0.0;
         for (Eigen::Index i = 0; i < n; ++i) energy += 0.5 * S_.mass(i) * df[std::size_t(i)];
         for (Eigen::Index j = 0; j < m; ++j) energy += 0.5 * T_.mass(j) * db[std::size_t(j)];
@@ -306,13 +377,17 @@ public:
         a.C.topLeftCorner(k, k) = svd.matrixU() * svd.matrixV().transpose();
         a.hasC = true;
         // τ: least squares of Σ ω_i |base_i + φ_i τ − goal_i/ω_i|² + μ τᵀΛτ.
-        Eigen::MatrixXd G = Pk.transpose() * (omega.asDiagonal() * Pk);
+        // G is symmetric: its lower triangle alone, by a rank-n update (half the products),
+        // which is all the LDLᵀ factorisation reads.
+        const Eigen::MatrixXd B = omega.cwiseSqrt().asDiagonal() * Pk;
+        Eigen::MatrixXd G = Eigen::MatrixXd::Zero(k, k);
+        G.selfadjointView<Eigen::Lower>().rankUpdate(B.transpose());
         G.diagonal() += o_.smoothness * S_.lambda.head(k).cwiseMax(0.0);
         G.diagonal().array() += 1e-12;
         Eigen::MatrixXd rhs = Pk.transpose() * (goal - omega.asDiagonal() * base);
         if (o_.arap) rhs += o_.smoothness * (Pk.transpose() * arapTerm(base, P));
         a.tau.setZero();
-        a.tau.topRows(k) = G.ldlt().solve(rhs);
+        a.tau.topRows(k) = G.ldlt().solve(rhs); // Eigen's LDLT reads the lower triangle
         const Eigen::ArrayXd lambda = S_.lambda.head(k).cwiseMax(0.0).array();
         a.bending = std::sqrt(o_.smoothness * (a.tau.topRows(k).array().square().colwise() * lambda).sum());
     }
@@ -374,6 +449,7 @@ private:
     const Shape& T_;
     const std::vector<std::vector<std::pair<int, int>>>& anchorSets_; ///< in work-mesh vertices
     const RefineOptions& o_;
+    const TargetSide* targets_ = nullptr;
     int K_ = 0;
 };
 
@@ -474,8 +550,8 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     }
     // Each start through every shell and the meshes themselves; the lowest final energy wins.
     const auto align = [&](const Shape& s, const Shape& t, const std::vector<std::vector<std::pair<int, int>>>& w, Alignment& a,
-                           const RefineOptions& o) {
-        const Aligner aligner(s, t, w, o);
+                           const RefineOptions& o, const TargetSide& targets) {
+        const Aligner aligner(s, t, w, o, &targets);
         const std::vector<int> shells = shellSchedule(o, aligner.maxShell());
         aligner.start(a);
         aligner.run(a, shells);
@@ -484,7 +560,10 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     };
     // The starts are independent: aligned side by side (each on its own, so the result does not
     // depend on the thread count), listed in their order.
-    tbb::parallel_for(std::size_t(0), starts.size(), [&](std::size_t k) { align(Sc, Tc, workCoarse, starts[k], options); });
+    // The target's rows do not depend on the start: made once per pair of copies.
+    const TargetSide coarseTargets(Tc, shellSchedule(options, Aligner::maxShell(Sc, Tc)), options);
+    tbb::parallel_for(std::size_t(0), starts.size(),
+                      [&](std::size_t k) { align(Sc, Tc, workCoarse, starts[k], options, coarseTargets); });
     for (const auto& a : starts) {
         out.hypotheses.push_back({a.name, a.energy, -1.0, false});
         out.hypotheses.back().bending = a.bending;
@@ -510,9 +589,10 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     const std::size_t models = options.arap ? 2 : 1;
     std::vector<Alignment> finalists(order.size() * models);
     std::vector<std::vector<int>> schedules(finalists.size());
+    const TargetSide fineTargets(T, shellSchedule(options, Aligner::maxShell(S, T)), options);
     tbb::parallel_for(std::size_t(0), finalists.size(), [&](std::size_t f) {
         finalists[f] = starts[order[f / models]];
-        schedules[f] = align(S, T, work, finalists[f], f % models == 0 ? options : dirichlet);
+        schedules[f] = align(S, T, work, finalists[f], f % models == 0 ? options : dirichlet, fineTargets);
     });
     for (std::size_t f = 0; f < order.size(); ++f)
         for (std::size_t m = 0; m < models; ++m) {
