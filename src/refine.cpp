@@ -17,6 +17,7 @@
 #include <limits>
 #include <memory>
 #include <numeric>
+#include <stdexcept>
 
 namespace topomatch {
 
@@ -192,11 +193,17 @@ public:
             rows_[i] = targetRows(t, detail ? shells.back() : shells[i], detail, i == 0, o);
         });
     }
-    /// The rows of shell k (detail: of the mesh itself), or nullptr when not made.
-    const TargetRows* find(int k, bool detail) const {
-        if (detail) return k == shells_.back() ? &rows_.back() : nullptr;
+    /// The schedule the rows were made for: the alignments run it.
+    const std::vector<int>& shells() const { return shells_; }
+    /// The tree of shell k (detail: of the mesh itself), without spectral coordinates when
+    /// `plain` (made for the first shell only), and the target's positions there.
+    const RowTree& tree(int k, bool detail, bool plain, const Eigen::MatrixXd** positions) const {
         const auto at = std::find(shells_.begin(), shells_.end(), k);
-        return at == shells_.end() ? nullptr : &rows_[std::size_t(at - shells_.begin())];
+        const std::size_t i = detail ? rows_.size() - 1 : std::size_t(at - shells_.begin());
+        if ((detail ? k != shells_.back() : at == shells_.end()) || (plain && !rows_[i].plain))
+            throw std::logic_error("refine: a round outside the target's schedule");
+        *positions = &rows_[i].positions;
+        return plain ? *rows_[i].plain : *rows_[i].spectral;
     }
 
 private:
@@ -299,15 +306,14 @@ struct Alignment {
 
 class Aligner {
 public:
-    /// `targets`: the target's rows made beforehand (TargetSide), or nullptr.
+    /// `targets`: the target's rows of every round, made for the schedule the alignment runs.
     Aligner(const Shape& s, const Shape& t, const std::vector<std::vector<std::pair<int, int>>>& anchors,
-            const RefineOptions& o, const TargetSide* targets = nullptr)
+            const RefineOptions& o, const TargetSide& targets)
         : S_(s), T_(t), anchorSets_(anchors), o_(o), targets_(targets) {
         K_ = maxShell(s, t);
     }
 
     static int maxShell(const Shape& s, const Shape& t) { return int(std::min(s.phi.cols(), t.phi.cols())); }
-    int maxShell() const { return K_; }
 
     void start(Alignment& a) const {
         a.posed = (S_.X * a.R.transpose()).rowwise() + a.t.transpose();
@@ -323,11 +329,9 @@ public:
         const auto Pk = S_.phi.leftCols(k);
         const auto Qk = T_.phi.leftCols(k);
         const Eigen::MatrixXd base = detail ? a.posed : Eigen::MatrixXd(Pk * a.coef.topRows(k));
-        const TargetRows* made = targets_ ? targets_->find(k, detail) : nullptr;
-        TargetRows here;
-        if (!made || (!a.hasC && !made->plain)) here = targetRows(T_, k, detail, !a.hasC, o_), made = &here;
-        const Eigen::MatrixXd& target = made->positions;
-        const RowTree& targetTree = a.hasC ? *made->spectral : *made->plain;
+        const Eigen::MatrixXd* positions = nullptr;
+        const RowTree& targetTree = targets_.tree(k, detail, !a.hasC, &positions);
+        const Eigen::MatrixXd& target = *positions;
         const Eigen::MatrixXd P = base + Pk * a.tau.topRows(k);
         const RowMatrix Ns = vertexNormals(S_.dec.mesh, P);
         const int s = a.hasC ? std::min<int>(o_.spectral_dimensions, k - 1) : 0;
@@ -449,7 +453,7 @@ private:
     const Shape& T_;
     const std::vector<std::vector<std::pair<int, int>>>& anchorSets_; ///< in work-mesh vertices
     const RefineOptions& o_;
-    const TargetSide* targets_ = nullptr;
+    const TargetSide& targets_;
     int K_ = 0;
 };
 
@@ -551,8 +555,8 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     // Each start through every shell and the meshes themselves; the lowest final energy wins.
     const auto align = [&](const Shape& s, const Shape& t, const std::vector<std::vector<std::pair<int, int>>>& w, Alignment& a,
                            const RefineOptions& o, const TargetSide& targets) {
-        const Aligner aligner(s, t, w, o, &targets);
-        const std::vector<int> shells = shellSchedule(o, aligner.maxShell());
+        const Aligner aligner(s, t, w, o, targets);
+        const std::vector<int>& shells = targets.shells();
         aligner.start(a);
         aligner.run(a, shells);
         for (int it = 0; it < o.iterations; ++it) aligner.round(a, shells.back(), true);
