@@ -126,6 +126,28 @@ Mesh extractLevel(const Field& field, double t, std::size_t* components) {
     return largestComponent(levelSurface(field, *g, t), components);
 }
 
+namespace {
+/// A level's figures from its whole surface (the largest component kept in `surface`).
+void describeLevel(const Mesh& whole, LevelInfo& info, Mesh* surface) {
+    Mesh m = largestComponent(whole, &info.components);
+    const Topology topo = analyzeTopology(m);
+    info.vertices = topo.vertices;
+    info.edges = topo.edges;
+    info.faces = topo.faces;
+    info.manifold = topo.closed_manifold;
+    info.genus = topo.genus;
+    if (surface) *surface = std::move(m);
+}
+} // namespace
+
+LevelInfo surfaceLevel(const Voxelization& vox) {
+    LevelInfo info;
+    info.t = 0.0;
+    info.isovalue = levelValue(0.0, 1.0);
+    describeLevel(meshIsosurface(*vox.sdf, 0.0, true, vox.unit), info, nullptr);
+    return info;
+}
+
 LevelSweep sweepLevels(const Field& field, const LevelOptions& opt) {
     auto ts = levelParameters(opt.step);
     const std::size_t first = std::min(opt.first, ts.size());
@@ -142,14 +164,7 @@ LevelSweep sweepLevels(const Field& field, const LevelOptions& opt) {
             LevelInfo& info = sweep.levels[k];
             info.t = ts[k];
             info.isovalue = levelValue(ts[k], field.vmax);
-            Mesh m = largestComponent(levelSurface(field, *g, ts[k]), &info.components);
-            const Topology topo = analyzeTopology(m);
-            info.vertices = topo.vertices;
-            info.edges = topo.edges;
-            info.faces = topo.faces;
-            info.manifold = topo.closed_manifold;
-            info.genus = topo.genus;
-            if (opt.keep_surfaces) sweep.surfaces[k] = std::move(m);
+            describeLevel(levelSurface(field, *g, ts[k]), info, opt.keep_surfaces ? &sweep.surfaces[k] : nullptr);
             if (opt.on_level) {
                 std::lock_guard<std::mutex> lock(progress);
                 opt.on_level(++done, ts.size());

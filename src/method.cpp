@@ -154,12 +154,20 @@ constexpr std::size_t kLevelChunk = 8;
 /// Vertices per sample a level surface needs to be selected.
 constexpr std::size_t kVerticesPerSample = 10;
 
-Field computeField(const Mesh& mesh, Side side, const MethodOptions& o) {
+/// The voxelization a side's field is solved on.
+Voxelization voxelizeSide(const Mesh& mesh, Side side, const MethodOptions& o) {
     VoxelizeOptions vo;
     vo.target_voxels = o.fields.voxels;
     vo.max_memory = o.fields.max_memory;
     if (side == Side::Outer) vo.voxel_size = outerVoxelSize(mesh, o.fields.padding, o.fields.outer_voxels);
-    const Voxelization vox = voxelize(mesh, vo);
+    return voxelize(mesh, vo);
+}
+
+/// The field on `voxels` when given (voxelizeSide()'s for this mesh and side), else voxelized here.
+Field computeField(const Mesh& mesh, Side side, const MethodOptions& o, const Voxelization* voxels = nullptr) {
+    Voxelization own;
+    if (!voxels) own = voxelizeSide(mesh, side, o);
+    const Voxelization& vox = voxels ? *voxels : own;
     FieldOptions fo;
     fo.side = side;
     fo.padding = o.fields.padding;
@@ -259,16 +267,17 @@ double cacheStaleSeconds() {
 }
 } // namespace
 
+std::shared_ptr<SweepCache::Entry> SweepCache::entryOf(const std::string& key) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto& e = entries_[key];
+    if (!e) e = std::make_shared<Entry>();
+    return e;
+}
+
 std::shared_ptr<SweepCache::Entry> SweepCache::prepare(const Mesh& mesh, Side side, const MethodOptions& options,
-                                                       bool* solved) {
+                                                       bool* solved, const Voxelization* voxels) {
     const std::string key = sweepKey(mesh, side, options);
-    std::shared_ptr<Entry> entry;
-    {
-        std::lock_guard<std::mutex> lock(mutex_);
-        auto& e = entries_[key];
-        if (!e) e = std::make_shared<Entry>();
-        entry = e;
-    }
+    const std::shared_ptr<Entry> entry = entryOf(key);
     std::lock_guard<std::mutex> lock(entry->mutex);
     *solved = false;
     if (entry->ready) return entry;
@@ -280,7 +289,7 @@ std::shared_ptr<SweepCache::Entry> SweepCache::prepare(const Mesh& mesh, Side si
         // Isolated: while this thread waits inside the solve's parallel loops it must not pick
         // up another pair's work (a batch), which could ask for this entry and its held lock.
         tbb::this_task_arena::isolate([&] {
-            s.field = std::make_shared<const Field>(computeField(mesh, side, options));
+            s.field = std::make_shared<const Field>(computeField(mesh, side, options, voxels));
             growLevels(*s.field, options.levels.step, s.levels, kLevelChunk);
         });
     };
@@ -312,9 +321,34 @@ std::shared_ptr<SweepCache::Entry> SweepCache::prepare(const Mesh& mesh, Side si
     return entry;
 }
 
-ShapeSweep SweepCache::get(const Mesh& mesh, Side side, const MethodOptions& options) {
+LevelInfo SweepCache::surface(const Mesh& mesh, Side side, const MethodOptions& options,
+                              std::shared_ptr<const Voxelization>* voxels) {
+    const std::string key = sweepKey(mesh, side, options);
+    const std::shared_ptr<Entry> entry = entryOf(key);
+    std::lock_guard<std::mutex> lock(entry->mutex);
+    if (entry->ready) return entry->sweep.levels.front();
+    if (entry->has_surface) return entry->surface;
+    if (!directory_.empty()) { // a table is trusted beside its field only, as prepare() does
+        const CachePaths paths = cachePaths(directory_, key, side, options);
+        std::vector<LevelInfo> table;
+        if (fs::exists(paths.vdb) && readLevels(paths.table, paths.parameters, table)) {
+            entry->surface = table.front();
+            entry->has_surface = true;
+            return entry->surface;
+        }
+    }
+    tbb::this_task_arena::isolate([&] {
+        auto vox = std::make_shared<const Voxelization>(voxelizeSide(mesh, side, options));
+        entry->surface = surfaceLevel(*vox);
+        if (voxels) *voxels = std::move(vox);
+    });
+    entry->has_surface = true;
+    return entry->surface;
+}
+
+ShapeSweep SweepCache::get(const Mesh& mesh, Side side, const MethodOptions& options, const Voxelization* voxels) {
     bool solved = false;
-    const auto entry = prepare(mesh, side, options, &solved);
+    const auto entry = prepare(mesh, side, options, &solved, voxels);
     ShapeSweep out;
     {
         std::lock_guard<std::mutex> lock(entry->mutex);
@@ -590,11 +624,13 @@ private:
 
     /// Sweeps: both shapes' fields on one side with their first levels (the result keeps the
     /// fields' figures, not their grids).
-    Pair sweeps(Side side) {
+    Pair sweeps(Side side, const std::shared_ptr<const Voxelization>* voxels = nullptr) {
         stage(std::string(side == Side::Inner ? "inner" : "outer") + " fields");
         const auto start = Clock::now();
         ShapeSweep a, b;
-        bothShapes([&](int k, const MethodOptions& o) { (k == 0 ? a : b) = store_.get(k == 0 ? source_ : target_, side, o); });
+        bothShapes([&](int k, const MethodOptions& o) {
+            (k == 0 ? a : b) = store_.get(k == 0 ? source_ : target_, side, o, voxels ? voxels[k].get() : nullptr);
+        });
         addSeconds(r_.seconds, std::string(side == Side::Inner ? "inner" : "outer") + " fields", since(start));
         for (auto [s, who] : {std::pair{&a, "source "}, std::pair{&b, "target "}}) {
             ShapeSweep kept = *s;
@@ -606,6 +642,27 @@ private:
             r_.sweep_names.push_back(std::string(who) + sideName(side));
         }
         return {std::move(a), std::move(b)};
+    }
+
+    /// Level t = 0 of both shapes' outer fields, from their voxelizations (or the store); the
+    /// voxelizations are kept for solveOuter().
+    std::pair<LevelInfo, LevelInfo> outerSurfaces() {
+        stage("outer surfaces");
+        const auto start = Clock::now();
+        LevelInfo z[2];
+        bothShapes([&](int k, const MethodOptions& o) {
+            z[k] = store_.surface(k == 0 ? source_ : target_, Side::Outer, o, &outerVoxels_[k]);
+        });
+        addSeconds(r_.seconds, "outer surfaces", since(start));
+        return {z[0], z[1]};
+    }
+
+    /// The outer sweeps, settled (on the voxelizations of outerSurfaces() where it made them).
+    void solveOuter() {
+        outer_ = sweeps(Side::Outer, outerVoxels_);
+        for (auto& v : outerVoxels_) v.reset();
+        r_.outer_genus_at_zero = {genusAtZero(outer_.first.levels), genusAtZero(outer_.second.levels)};
+        settle(Side::Outer, outer_);
     }
 
     /// Grows both tables of a side in step until the selection is settled: genus 0 on the inner
@@ -682,13 +739,18 @@ private:
                 return asTheyAre("none", "at t = 0 the inner fields' surfaces both have genus " +
                                              std::to_string(r_.source_genus_at_zero) + ": matched as they are");
             }
-            outer_ = sweeps(Side::Outer);
-            r_.outer_genus_at_zero = {genusAtZero(outer_.first.levels), genusAtZero(outer_.second.levels)};
-            settle(Side::Outer, outer_);
-            const SideChoice c = chooseSide(inner_.first.levels, inner_.second.levels, outer_.first.levels,
-                                            outer_.second.levels, options_.levels.policy, minVertices_);
+            // Inflation can win only where the outer surfaces at t = 0 differ in genus. They are
+            // the voxelizations' own, known without the fields: these are solved only then.
+            const auto [sz, tz] = outerSurfaces();
+            r_.outer_genus_at_zero = {genusAtZero({sz}), genusAtZero({tz})};
+            if (outerSideMayWin(r_.outer_genus_at_zero.source, r_.outer_genus_at_zero.target)) solveOuter();
+            for (auto& v : outerVoxels_) v.reset(); // not kept for the advice's rare solve
+            const bool solved = !outer_.first.levels.empty();
+            const SideChoice c =
+                chooseSide(inner_.first.levels, inner_.second.levels, solved ? outer_.first.levels : std::vector{sz},
+                           solved ? outer_.second.levels : std::vector{tz}, options_.levels.policy, minVertices_);
             side = c.side;
-            r_.side_reason = c.reason;
+            r_.side_reason = c.reason + (solved ? "" : " (the outer fields are not solved: inflation cannot win)");
             chosen_ = side == Side::Inner ? &inner_ : &outer_;
             r_.levels = settle(side, *chosen_);
         } else {
@@ -708,6 +770,8 @@ private:
         r_.source_levels = chosen_->first.levels;
         r_.target_levels = chosen_->second.levels;
         if (!r_.levels.found) {
+            // The advice looks at the other side's tables: solved now if they were skipped.
+            if (options_.side == SideMode::Auto && side == Side::Inner && outer_.first.levels.empty()) solveOuter();
             r_.suggestion = noLevelsAdvice(r_, options_, side, inner_, outer_, minVertices_);
             return Path::None;
         }
@@ -859,6 +923,7 @@ private:
     std::size_t minVertices_ = 0;
     MethodResult r_;
     Pair inner_, outer_;
+    std::shared_ptr<const Voxelization> outerVoxels_[2]; ///< outerSurfaces()' voxelizations, until solveOuter()
     Pair* chosen_ = nullptr;
     Side side_ = Side::Inner;
     bool denseMap_ = true;          ///< make the seed's dense map (denseFit)

@@ -58,6 +58,8 @@ LevelPair selectLevels(const std::vector<LevelInfo>& source, const std::vector<L
     return best;
 }
 
+bool outerSideMayWin(int gs, int gt) { return gs != gt && std::max(gs, gt) > 0; }
+
 SideChoice chooseSide(const std::vector<LevelInfo>& sourceInner, const std::vector<LevelInfo>& targetInner,
                       const std::vector<LevelInfo>& sourceOuter, const std::vector<LevelInfo>& targetOuter,
                       LevelPolicy policy, std::size_t minVertices) {
@@ -70,7 +72,7 @@ SideChoice chooseSide(const std::vector<LevelInfo>& sourceInner, const std::vect
                              g(genusAtZero(targetInner)) + " (target), the outer fields " +
                              (gs == gt ? g(gs) + " on both" : g(gs) + " and " + g(gt));
     const LevelPair outer = selectLevels(sourceOuter, targetOuter, Side::Outer, policy, minVertices);
-    if (outer.found && outer.genus == hi && hi > 0 && gs != gt) {
+    if (outerSideMayWin(gs, gt) && outer.found && outer.genus == hi) {
         c.side = Side::Outer;
         c.levels = outer;
         c.reason = seen + "; inflation brings both shapes to genus " + std::to_string(hi) +

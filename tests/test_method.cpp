@@ -177,8 +177,65 @@ TEST_CASE("a ring cut open: inflation rejoins it, and rings of equal genus are m
     REQUIRE(same.found);
     CHECK(same.side == "none");
     CHECK(same.levels.genus == 1);
+    // Voxels coarser than the gap close the C on the outer side at t = 0: genus 1 on both, so
+    // inflation cannot win and deflation finds nothing (the ring's hole stays). The outer
+    // fields, not needed for the choice, are solved for the advice, which names their level.
+    o.fields.outer_voxels = 2000;
+    const MethodResult closed = matchShapes(c, ring, o);
+    CHECK_FALSE(closed.found);
+    CHECK(closed.side == "inner");
+    CHECK(closed.outer_genus_at_zero.source == 1);
+    CHECK(closed.outer_genus_at_zero.target == 1);
+    CHECK(closed.sweeps.size() == 4);
+    MESSAGE(closed.suggestion);
+    CHECK(closed.suggestion.find("--side outer finds genus 1") != std::string::npos);
     CHECK(parseSideMode("outer") == SideMode::Outer);
     CHECK_THROWS_AS(parseSideMode("sideways"), InputError);
+}
+
+TEST_CASE("the outer fields are solved only where inflation can win: the voxelizations' surfaces decide") {
+    const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
+    MethodOptions o = small();
+    // At 10000 outer voxels the glued figure's arm loops fill in: genus 0 on both outer
+    // surfaces at t = 0 (measured), so inflation cannot be chosen.
+    o.fields.outer_voxels = 10000;
+    SweepCache cache;
+    const LevelInfo zero = cache.surface(glued, Side::Outer, o);
+    CHECK(zero.manifold);
+    CHECK(zero.genus == 0);
+    const MethodResult r = matchShapes(glued, free, o, &cache);
+    REQUIRE(r.found);
+    CHECK(r.side == "inner");
+    CHECK(r.inner_genus_at_zero.source == 2);
+    CHECK(r.outer_genus_at_zero.source == 0);
+    CHECK(r.outer_genus_at_zero.target == 0);
+    CHECK(r.side_reason.find("not solved") != std::string::npos);
+    CHECK(cache.computed() == 2); // the inner fields alone
+    CHECK(r.sweeps.size() == 2);
+    // The same map as with the inner side forced.
+    MethodOptions inner = o;
+    inner.side = SideMode::Inner;
+    CHECK(matchShapes(glued, free, inner).dense == r.dense);
+    // At 20000 the glued figure's outer surface keeps genus 2: the outer fields are solved,
+    // and the level 0 of each solved table is the voxelization's surface, figure for figure.
+    o.fields.outer_voxels = 20000;
+    SweepCache both;
+    const LevelInfo before[2] = {both.surface(glued, Side::Outer, o), both.surface(free, Side::Outer, o)};
+    const MethodResult s = matchShapes(glued, free, o, &both);
+    REQUIRE(s.found);
+    CHECK(s.side == "inner");
+    CHECK(s.outer_genus_at_zero.source == 2);
+    CHECK(s.outer_genus_at_zero.target == 0);
+    CHECK(both.computed() == 4);
+    CHECK(s.dense == r.dense);
+    for (int k = 0; k < 2; ++k) {
+        const LevelInfo after = both.get(k == 0 ? glued : free, Side::Outer, o).levels.front();
+        CHECK(after.vertices == before[k].vertices);
+        CHECK(after.faces == before[k].faces);
+        CHECK(after.components == before[k].components);
+        CHECK(after.genus == before[k].genus);
+        CHECK(both.surface(k == 0 ? glued : free, Side::Outer, o).genus == before[k].genus);
+    }
 }
 
 TEST_CASE("the field cache: each field solved once, read back from disk, a damaged entry solved again") {

@@ -20,7 +20,8 @@
 
 namespace topomatch {
 
-struct Field; // field.h (OpenVDB grids): only referred to here, so users of levels need not include OpenVDB
+struct Field;        // field.h (OpenVDB grids): only referred to here, so users of levels need not include OpenVDB
+struct Voxelization; // voxelize.h, likewise
 
 /// c(t) = vmax (e^{4t} - 1) / (e^4 - 1).
 double levelValue(double t, double vmax);
@@ -63,5 +64,10 @@ Mesh extractLevel(const Field& field, double t, std::size_t* components = nullpt
 
 /// Every level with its topology.
 LevelSweep sweepLevels(const Field& field, const LevelOptions& options = {});
+
+/// Level t = 0 of either side's field, which is the voxelized input surface itself: known
+/// before the field is solved (the figures sweepLevels() gives for t = 0 of the field solved on
+/// this voxelization; isovalue 0).
+LevelInfo surfaceLevel(const Voxelization& vox);
 
 } // namespace topomatch

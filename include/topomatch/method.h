@@ -142,9 +142,16 @@ class SweepCache {
 public:
     explicit SweepCache(std::string directory = "");
     /// The field of `mesh` on `side` and its table so far (at least level 0). Counted.
-    ShapeSweep get(const Mesh& mesh, Side side, const MethodOptions& options);
+    /// `voxels`: the mesh's voxelization for that side if at hand (from surface()), solved on
+    /// when the field is not in the cache.
+    ShapeSweep get(const Mesh& mesh, Side side, const MethodOptions& options, const Voxelization* voxels = nullptr);
     /// The table of that field grown to at least `count` levels (all there are, at most).
     std::vector<LevelInfo> levels(const Mesh& mesh, Side side, const MethodOptions& options, std::size_t count);
+    /// Level t = 0 of that field without solving it: from its table when the field is at hand
+    /// (memory or disk), else from the mesh voxelized alone (surfaceLevel()), that voxelization
+    /// handed to `voxels` when given (for get(); not kept here). Not counted.
+    LevelInfo surface(const Mesh& mesh, Side side, const MethodOptions& options,
+                      std::shared_ptr<const Voxelization>* voxels = nullptr);
     std::size_t computed() const;  ///< fields solved through this cache
     std::size_t reused() const;    ///< get() calls answered from memory or disk
 private:
@@ -152,8 +159,12 @@ private:
         std::mutex mutex;
         bool ready = false;
         ShapeSweep sweep;
+        bool has_surface = false;  ///< surface() answered without the field
+        LevelInfo surface;
     };
-    std::shared_ptr<Entry> prepare(const Mesh& mesh, Side side, const MethodOptions& options, bool* solved);
+    std::shared_ptr<Entry> entryOf(const std::string& key);
+    std::shared_ptr<Entry> prepare(const Mesh& mesh, Side side, const MethodOptions& options, bool* solved,
+                                   const Voxelization* voxels = nullptr);
     std::string directory_;
     mutable std::mutex mutex_;
     std::map<std::string, std::shared_ptr<Entry>> entries_;

@@ -15,7 +15,10 @@
 // chooseSide() is the rule of `--side auto`, in one sentence: inflate when inflation brings
 // both shapes to the higher of their genera at t = 0 (a cut part rejoins while the intact
 // shape keeps its handle), otherwise deflate (glued parts come apart). Shapes whose surfaces
-// at t = 0 already have equal genus are matched as they are (equalGenusAtZero()).
+// at t = 0 already have equal genus are matched as they are (equalGenusAtZero()). Inflation
+// can win only where the outer surfaces at t = 0 differ in genus, the higher above 0
+// (outerSideMayWin()); those surfaces are the voxelizations' (surfaceLevel()), so elsewhere
+// the outer fields need not be solved: chooseSide() gives the same answer from level 0 alone.
 //
 //   topomatch::LevelPair p = topomatch::selectLevels(a.levels, b.levels, topomatch::Side::Inner);
 //   if (p.found) { /* a.levels[p.source], b.levels[p.target], genus p.genus */ }
@@ -58,7 +61,12 @@ struct SideChoice {
     std::string reason;    ///< one sentence for reports
 };
 
-/// The `--side auto` rule (see above) from the sweeps of both shapes on both sides.
+/// Whether inflation can be chosen at all, from the genera (−1: not a closed manifold) of the
+/// two outer surfaces at t = 0: they differ and the higher is above 0.
+bool outerSideMayWin(int sourceOuterGenusAtZero, int targetOuterGenusAtZero);
+
+/// The `--side auto` rule (see above) from the sweeps of both shapes on both sides (the outer
+/// tables may hold level 0 alone where !outerSideMayWin()).
 SideChoice chooseSide(const std::vector<LevelInfo>& sourceInner, const std::vector<LevelInfo>& targetInner,
                       const std::vector<LevelInfo>& sourceOuter, const std::vector<LevelInfo>& targetOuter,
                       LevelPolicy policy = LevelPolicy::Same, std::size_t minVertices = 0);
