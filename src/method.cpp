@@ -111,6 +111,8 @@ std::string optionsText(const MethodOptions& o) {
         number("seedless_starts", f.seedless_starts ? 1 : 0);
         number("family_starts", f.family_starts ? 1 : 0);
         number("landmark_anchors", f.landmarks ? 1 : 0);
+        number("both_directions", f.both_directions ? 1 : 0);
+        if (f.both_directions) number("reverse_anchors", f.reverse_anchors);
         std::string starts;
         for (const auto& n : f.only_starts) starts += (starts.empty() ? "" : ",") + n;
         if (!starts.empty()) {
@@ -993,7 +995,8 @@ std::string describeResult(const MethodResult& r) {
         std::string start;
         for (const auto& h : r.refinement.hypotheses)
             if (h.won) start = h.name;
-        text += ", refined by smooth shells from the start '" + start + "' (" + r.refinement.deformation + ")";
+        text += ", refined by smooth shells from the start '" + start + "' (" + r.refinement.deformation +
+                (r.refinement.direction == "reverse" ? ", then the target aligned to the source)" : ")");
     }
     return text;
 }

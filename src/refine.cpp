@@ -302,6 +302,7 @@ struct Alignment {
     double energy = 0.0;
     double bending = 0.0;      ///< √(μ τᵀΛτ): the displacement's Dirichlet energy as a length
     std::vector<int> forward;  ///< last source → target correspondences
+    std::vector<int> backward; ///< and target → source
 };
 
 class Aligner {
@@ -349,6 +350,7 @@ public:
         for (Eigen::Index j = 0; j < m; ++j) energy += 0.5 * T_.mass(j) * db[std::size_t(j)];
         a.energy = energy;
         a.forward = fwd;
+        a.backward = bwd;
 
         std::vector<double> all(df);
         all.insert(all.end(), db.begin(), db.end());
@@ -468,6 +470,58 @@ std::vector<int> shellSchedule(const RefineOptions& o, int maxShell) {
         k *= std::max(1.01, o.shell_growth);
     }
     return shells;
+}
+
+/// `count` vertices of the shape's copy spread over it: farthest-point sampling by Euclidean
+/// distance from vertex 0 (ties: the lower index).
+std::vector<int> spreadVertices(const Shape& s, std::size_t count) {
+    const Eigen::Index n = s.X.rows();
+    std::vector<int> picked;
+    Eigen::VectorXd d = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::infinity());
+    Eigen::Index next = 0;
+    while (picked.size() < std::min<std::size_t>(count, std::size_t(n))) {
+        picked.push_back(int(next));
+        d = d.cwiseMin((s.X.rowwise() - s.X.row(next)).rowwise().squaredNorm());
+        d.maxCoeff(&next);
+    }
+    return picked;
+}
+
+/// The map on every input vertex of S: vertex v at P.row(v) takes the input vertex w of T
+/// (at Y.row(w)) nearest in position and normal among those merged into the coarse image
+/// image[representative of v] or into that image's neighbours on T's copy.
+std::vector<int> carryToInputs(const Shape& S, const Shape& T, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
+                               const std::vector<int>& image, double normalWeight) {
+    const std::size_t n = S.full.vertices.size(), m = T.full.vertices.size();
+    const RowMatrix Ns = vertexNormals(S.full, P), Nt = vertexNormals(T.full, Y);
+    std::vector<std::vector<int>> members(std::size_t(T.X.rows())), around(std::size_t(T.X.rows()));
+    for (std::size_t w = 0; w < m; ++w) members[std::size_t(T.dec.representative[w])].push_back(int(w));
+    for (const auto& f : T.dec.mesh.faces)
+        for (int e = 0; e < 3; ++e) around[std::size_t(f[e])].push_back(f[(e + 1) % 3]);
+    for (auto& l : around) {
+        std::sort(l.begin(), l.end());
+        l.erase(std::unique(l.begin(), l.end()), l.end());
+    }
+    std::vector<int> dense(n, -1);
+    const double wn2 = normalWeight * normalWeight;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {
+        for (std::size_t v = r.begin(); v < r.end(); ++v) {
+            const int coarse = image[std::size_t(S.dec.representative[v])];
+            double best = std::numeric_limits<double>::infinity();
+            int at = -1;
+            const auto consider = [&](int c) {
+                for (int w : members[std::size_t(c)]) {
+                    const double d = (P.row(Eigen::Index(v)) - Y.row(w)).squaredNorm() +
+                                     wn2 * (Ns.row(Eigen::Index(v)) - Nt.row(w)).squaredNorm();
+                    if (d < best || (d == best && w < at)) best = d, at = w;
+                }
+            };
+            consider(coarse);
+            for (int c : around[std::size_t(coarse)]) consider(c);
+            dense[v] = at >= 0 ? at : T.dec.original[std::size_t(coarse)];
+        }
+    });
+    return dense;
 }
 
 } // namespace
@@ -623,45 +677,50 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     out.energy = a.energy;
     stage("finalists");
 
-    // Every input vertex: it moves with the coarse vertex it was merged into, and takes the
-    // target vertex nearest in position and normal among those merged into the coarse image
-    // or its neighbours.
-    const int K = out.shells.back();
-    const Eigen::MatrixXd displacement = S.phi.leftCols(K) * a.tau.topRows(K);
-    const std::size_t n = source.vertices.size(), m = target.vertices.size();
-    Eigen::MatrixXd Pfull(Eigen::Index(n), 3), Yfull(Eigen::Index(m), 3);
-    for (std::size_t v = 0; v < n; ++v)
-        Pfull.row(Eigen::Index(v)) = (a.R * S.full.vertices[v] + a.t).transpose() +
-                                     displacement.row(S.dec.representative[v]);
-    for (std::size_t w = 0; w < m; ++w) Yfull.row(Eigen::Index(w)) = T.full.vertices[w].transpose();
-    const RowMatrix Ns = vertexNormals(S.full, Pfull), Nt = vertexNormals(T.full, Yfull);
-    std::vector<std::vector<int>> members(std::size_t(T.X.rows())), around(std::size_t(T.X.rows()));
-    for (std::size_t w = 0; w < m; ++w) members[std::size_t(T.dec.representative[w])].push_back(int(w));
-    for (const auto& f : T.dec.mesh.faces)
-        for (int e = 0; e < 3; ++e) around[std::size_t(f[e])].push_back(f[(e + 1) % 3]);
-    for (auto& l : around) {
-        std::sort(l.begin(), l.end());
-        l.erase(std::unique(l.begin(), l.end()), l.end());
-    }
-    out.dense.assign(n, -1);
-    const double wn2 = options.normal_weight * options.normal_weight;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {
-        for (std::size_t v = r.begin(); v < r.end(); ++v) {
-            const int image = a.forward[std::size_t(S.dec.representative[v])];
-            double best = std::numeric_limits<double>::infinity();
-            int at = -1;
-            const auto consider = [&](int c) {
-                for (int w : members[std::size_t(c)]) {
-                    const double d = (Pfull.row(Eigen::Index(v)) - Yfull.row(w)).squaredNorm() +
-                                     wn2 * (Ns.row(Eigen::Index(v)) - Nt.row(w)).squaredNorm();
-                    if (d < best || (d == best && w < at)) best = d, at = w;
-                }
-            };
-            consider(image);
-            for (int c : around[std::size_t(image)]) consider(c);
-            out.dense[v] = at >= 0 ? at : T.dec.original[std::size_t(image)];
+    // The other direction: the target aligned to the source, seeded by the winner's map (its
+    // anchors at spread source vertices; one start, so no new global choice). The deformation
+    // is regularised on the shape it moves, and parts glued in that shape hold it back, so the
+    // shape deformed matters: the closer fit of the two directions gives the map.
+    Alignment back;
+    bool reversed = false;
+    if (options.both_directions && !options.landmarks) {
+        back.name = "reverse";
+        back.seed = 0;
+        std::vector<std::vector<std::pair<int, int>>> seedOfBack(1);
+        std::vector<Eigen::Vector3d> p, q;
+        for (int v : spreadVertices(S, std::size_t(std::max(3, options.reverse_anchors)))) {
+            seedOfBack[0].emplace_back(a.forward[std::size_t(v)], v);
+            p.push_back(T.X.row(a.forward[std::size_t(v)]).transpose());
+            q.push_back(S.X.row(v).transpose());
         }
-    });
+        anchorPose(p, q, back.R, back.t);
+        const TargetSide sourceTargets(S, shellSchedule(options, Aligner::maxShell(T, S)), options);
+        align(T, S, seedOfBack, back, options, sourceTargets);
+        out.reverse_energy = back.energy;
+        reversed = back.energy < a.energy;
+    }
+    out.direction = reversed ? "reverse" : "forward";
+    if (reversed) out.energy = back.energy;
+    stage("reverse");
+
+    // Every input vertex of the source takes the target vertex nearest in position and normal
+    // among those merged into its coarse image or that image's neighbours. Forward, the source
+    // moves (each input vertex with the coarse vertex it was merged into); reversed, the target.
+    const int K = out.shells.back(); // both directions ran the same schedule
+    const auto posed = [K](const Shape& sh, const Alignment& al) {
+        const Eigen::MatrixXd displacement = sh.phi.leftCols(K) * al.tau.topRows(K);
+        Eigen::MatrixXd P(Eigen::Index(sh.full.vertices.size()), 3);
+        for (std::size_t v = 0; v < sh.full.vertices.size(); ++v)
+            P.row(Eigen::Index(v)) = (al.R * sh.full.vertices[v] + al.t).transpose() + displacement.row(sh.dec.representative[v]);
+        return P;
+    };
+    const auto still = [](const Shape& sh) {
+        Eigen::MatrixXd P(Eigen::Index(sh.full.vertices.size()), 3);
+        for (std::size_t v = 0; v < sh.full.vertices.size(); ++v) P.row(Eigen::Index(v)) = sh.full.vertices[v].transpose();
+        return P;
+    };
+    const Eigen::MatrixXd Pfull = reversed ? still(S) : posed(S, a), Yfull = reversed ? posed(T, back) : still(T);
+    out.dense = carryToInputs(S, T, Pfull, Yfull, reversed ? back.backward : a.forward, options.normal_weight);
     stage("every vertex");
     out.seconds = std::chrono::duration<double>(Clock::now() - begin).count();
     return out;

@@ -254,10 +254,26 @@ TEST_CASE("the method with the refinement keeps the glued figure's parts and non
     const double swapped = testutil::partAgreement(glued, free, refined.dense, true, false, LeftForearm, true, LeftUpperArm);
     MESSAGE("parts: seed " << before << ", refined " << after << "; upper arms " << arms << " (other side " << swapped
                            << "), deformation " << refined.refinement.deformation);
-    // Measured: seed 0.744, refined 0.894; upper arms 0.824, none on the other side. The
-    // Dirichlet alignment fits closer than the ARAP one here and wins; ARAP alone gives 0.674,
-    // the glued hands holding the arms.
+    // Measured: seed 0.744, refined 0.973; upper arms 0.921, none on the other side. Of the
+    // source's alignments the Dirichlet one fits closer than the ARAP one and wins (ARAP alone
+    // gives 0.674, the glued hands holding the arms); then the free figure aligned to the glued
+    // one fits closer still, with no glue to hold its arms, and gives the map.
     CHECK(refined.refinement.deformation == "dirichlet");
+    CHECK(refined.refinement.direction == "reverse");
+    CHECK(refined.refinement.reverse_energy == refined.refinement.energy);
+    CHECK(after > 0.95);
+    // One direction only: the source's alignment gives the map (measured 0.894).
+    o.refine.method = RefineMethod::Shells;
+    o.refine.both_directions = false;
+    const MethodResult forward = matchShapes(glued, free, o);
+    REQUIRE(forward.refined);
+    CHECK(forward.refinement.direction == "forward");
+    CHECK(forward.refinement.reverse_energy == -1.0);
+    CHECK(forward.refinement.energy > refined.refinement.energy);
+    const double one = testutil::partAgreement(glued, free, forward.dense, true, false);
+    MESSAGE("one direction: parts " << one);
+    CHECK(one > 0.85);
+    CHECK(one < after);
     // The EM's other families are carried to the inputs and tried as starts.
     CHECK(refined.other_anchors.size() + 1 == std::size_t(std::max(1, refined.surface_match.families)));
     CHECK(refined.refinement.hypotheses.size() == 5 + refined.other_anchors.size());

@@ -31,12 +31,17 @@
 // deformation back where the Dirichlet energy lets the data pull them apart). Of those
 // alignments the one of lowest energy, the closest fit, wins; energies within 1e-6 are ties
 // (a symmetric shape fits equally under each symmetry), won by the start listed first, the
-// seed. No ground truth is used.
+// seed. Then the other direction: the target is aligned to the source in the same way (ARAP),
+// seeded by the winner's map at `reverse_anchors` source vertices spread by farthest points
+// (one start, so the global choice stands). The deformation is regularised on the shape it
+// moves, and parts glued in that shape hold it back, so which shape moves matters: the closer
+// fit of the two directions gives the map (TOPKIDS kidNN → kid00: deforming the clean kid00
+// onto the glued kid fits closer and maps better on 12 of 15). No ground truth is used.
 // A user's landmarks (RefineOptions::landmarks) are trusted instead: their pose is the only
 // start, and they constrain every shell.
-// The result is carried to every input vertex (each decimated-away vertex moves with the
-// coarse vertex it was merged into and takes the nearest target vertex near that vertex's
-// image). Deterministic for any thread count.
+// The result is carried to every input vertex (each decimated-away vertex of the shape that
+// moved goes with the coarse vertex it was merged into, and each source vertex takes the
+// nearest target vertex near its coarse image). Deterministic for any thread count.
 //
 //   topomatch::RefineOptions o;                       // o.method = RefineMethod::None: off
 //   topomatch::Refinement r = topomatch::refineMap(source, target, anchors, o);
@@ -82,8 +87,13 @@ struct RefineOptions {
     /// winning (false: τᵀΛτ alone, the first version of the refinement).
     bool arap = true;
     /// The anchors are a user's landmarks: trusted, so they are the only start and their
-    /// weight does not fade with k.
+    /// weight does not fade with k (and the map is not aligned the other way).
     bool landmarks = false;
+    /// Align the other way too: the target to the source, seeded by the winner's map at
+    /// `reverse_anchors` spread source vertices; the closer fit of the two directions gives
+    /// the map (false: the source is deformed, as before 2026-12-21).
+    bool both_directions = true;
+    int reverse_anchors = 200;
     std::vector<std::string> only_starts; ///< try only the starts of these names (experiments); empty: all
     const std::atomic<bool>* cancel = nullptr; ///< set: throw Cancelled at the next shell (io.h)
 };
@@ -105,8 +115,10 @@ struct Refinement {
     std::vector<int> dense;                  ///< dense[v]: target vertex of source vertex v
     std::vector<RefineHypothesis> hypotheses; ///< in the order tried
     std::vector<int> shells;                 ///< the k of each shell, in order
-    double energy = 0.0;                     ///< of the winner at the finest shell
-    std::string deformation;                 ///< the winner's: "arap" or "dirichlet"
+    double energy = 0.0;                     ///< of the winner at the finest shell (of the direction kept)
+    std::string deformation;                 ///< the winner's: "arap" or "dirichlet" (forward)
+    std::string direction = "forward";       ///< "forward" (the source deformed) or "reverse" (the target)
+    double reverse_energy = -1.0;            ///< the target aligned to the source (−1: not aligned so)
     std::size_t source_vertices = 0, target_vertices = 0; ///< of the meshes aligned (decimated)
     double seconds = 0.0;
     std::vector<std::pair<std::string, double>> stage_seconds; ///< its parts, in order

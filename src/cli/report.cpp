@@ -118,6 +118,8 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
         j["refine"] = {{"method", "shells"},
                        {"start", start},
                        {"deformation", f.deformation},
+                       {"direction", f.direction},
+                       {"reverse_energy", f.reverse_energy < 0 ? Json(nullptr) : Json(f.reverse_energy)},
                        {"hypotheses", hypotheses},
                        {"shells", f.shells},
                        {"energy", f.energy},
