@@ -745,8 +745,10 @@ private:
             // the voxelizations' own, known without the fields: these are solved only then.
             const auto [sz, tz] = outerSurfaces();
             r_.outer_genus_at_zero = {genusAtZero({sz}), genusAtZero({tz})};
-            if (outerSideMayWin(r_.outer_genus_at_zero.source, r_.outer_genus_at_zero.target)) solveOuter();
-            for (auto& v : outerVoxels_) v.reset(); // not kept for the advice's rare solve
+            if (outerSideMayWin(r_.outer_genus_at_zero.source, r_.outer_genus_at_zero.target))
+                solveOuter();
+            else
+                for (auto& v : outerVoxels_) v.reset(); // not kept for the advice's rare solve
             const bool solved = !outer_.first.levels.empty();
             const SideChoice c =
                 chooseSide(inner_.first.levels, inner_.second.levels, solved ? outer_.first.levels : std::vector{sz},
@@ -991,14 +993,17 @@ std::string describeResult(const MethodResult& r) {
         std::snprintf(line, sizeof line, "side none (the input meshes), %zu samples, D_iso %.6f", r.source_samples.size(),
                       r.surface_match.d_iso);
     std::string text = line;
-    if (r.refined) {
-        std::string start;
-        for (const auto& h : r.refinement.hypotheses)
-            if (h.won) start = h.name;
-        text += ", refined by smooth shells from the start '" + start + "' (" + r.refinement.deformation +
-                (r.refinement.direction == "reverse" ? ", then the target aligned to the source)" : ")");
-    }
+    if (r.refined) text += ", " + describeRefinement(r);
     return text;
+}
+
+std::string describeRefinement(const MethodResult& r) {
+    if (!r.refined) return "";
+    std::string start;
+    for (const auto& h : r.refinement.hypotheses)
+        if (h.won) start = h.name;
+    return "refined by smooth shells from the start '" + start + "' (" + r.refinement.deformation +
+           (r.refinement.direction == "reverse" ? ", then the target aligned to the source)" : ")");
 }
 
 void writeMethodMaps(const std::string& mapPath, const MethodResult& r, const std::vector<std::string>& comments) {

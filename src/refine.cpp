@@ -698,10 +698,10 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         align(T, S, seedOfBack, back, options, sourceTargets);
         out.reverse_energy = back.energy;
         reversed = back.energy < a.energy;
+        stage("reverse");
     }
     out.direction = reversed ? "reverse" : "forward";
     if (reversed) out.energy = back.energy;
-    stage("reverse");
 
     // Every input vertex of the source takes the target vertex nearest in position and normal
     // among those merged into its coarse image or that image's neighbours. Forward, the source

@@ -231,6 +231,10 @@ std::string sparseMapPath(const std::string& mapPath);
 /// One line describing the result (side, levels, genus, samples, D_iso), for map headers.
 std::string describeResult(const MethodResult& r);
 
+/// "refined by smooth shells from the start 'S' (deformation[, then the target aligned to the
+/// source])", or empty when the result was not refined (describeResult() ends with it).
+std::string describeRefinement(const MethodResult& r);
+
 /// Writes the dense map to `mapPath` and the sparse one to sparseMapPath(mapPath) (design §8),
 /// each atomically, under the given `#` comment lines.
 void writeMethodMaps(const std::string& mapPath, const MethodResult& r, const std::vector<std::string>& comments);

@@ -319,11 +319,7 @@ int runMatch(const MatchArgs& a, const Common& c) {
         if (r.levels.genus >= 0) // --side none looks at no level
             std::snprintf(levels, sizeof levels, ", levels t = %.2f / %.2f, genus %d", r.levels.source_t,
                           r.levels.target_t, r.levels.genus);
-        std::string refined;
-        for (const auto& h : r.refinement.hypotheses)
-            if (r.refined && h.won)
-                refined = "; refined by smooth shells from the start '" + h.name + "' (" + r.refinement.deformation +
-                          (r.refinement.direction == "reverse" ? ", then the target aligned to the source)" : ")");
+        const std::string refined = r.refined ? "; " + describeRefinement(r) : "";
         std::printf("%s: side %s (%s)%s; %zu vertices mapped, %zu samples, D_iso %.4f%s\n", a.output.c_str(),
                     r.side.c_str(), r.side_reason.c_str(), levels, r.dense.size(), r.source_samples.size(),
                     r.surface_match.d_iso, refined.c_str());
