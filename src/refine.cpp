@@ -309,8 +309,8 @@ class Aligner {
 public:
     /// `targets`: the target's rows of every round, made for the schedule the alignment runs.
     Aligner(const Shape& s, const Shape& t, const std::vector<std::vector<std::pair<int, int>>>& anchors,
-            const RefineOptions& o, const TargetSide& targets)
-        : S_(s), T_(t), anchorSets_(anchors), o_(o), targets_(targets) {
+            const RefineOptions& o, const TargetSide& targets, bool alone = false)
+        : S_(s), T_(t), anchorSets_(anchors), o_(o), targets_(targets), alone_(alone) {
         K_ = maxShell(s, t);
     }
 
@@ -376,24 +376,41 @@ public:
             for (std::size_t q = 0; q < anchors.size(); ++q)
                 add(anchors[q].first, anchors[q].second, alpha / double(anchors.size()) * robustWeight(r[q], sa));
         }
-        // C: orthogonal Procrustes, maximising Σ w ψ_jᵀ C φ_i.
-        const Eigen::MatrixXd H = spectral.transpose() * Pk; // k×k
-        Eigen::BDCSVD<Eigen::MatrixXd> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+        // C and τ do not depend on each other. Where one alignment runs alone (the other
+        // direction) they are fitted side by side; where several do, that only adds overhead.
+        // The same products either way.
+        Eigen::MatrixXd C;
+        Eigen::MatrixXd tau;
+        const auto fitC = [&] {
+            // C: orthogonal Procrustes, maximising Σ w ψ_jᵀ C φ_i.
+            const Eigen::MatrixXd H = spectral.transpose() * Pk; // k×k
+            Eigen::BDCSVD<Eigen::MatrixXd> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+            C = svd.matrixU() * svd.matrixV().transpose();
+        };
+        const auto fitTau = [&] {
+            // τ: least squares of Σ ω_i |base_i + φ_i τ − goal_i/ω_i|² + μ τᵀΛτ.
+            // G is symmetric: its lower triangle alone, by a rank-n update (half the
+            // products), which is all the LDLᵀ factorisation reads.
+            const Eigen::MatrixXd B = omega.cwiseSqrt().asDiagonal() * Pk;
+            Eigen::MatrixXd G = Eigen::MatrixXd::Zero(k, k);
+            G.selfadjointView<Eigen::Lower>().rankUpdate(B.transpose());
+            G.diagonal() += o_.smoothness * S_.lambda.head(k).cwiseMax(0.0);
+            G.diagonal().array() += 1e-12;
+            Eigen::MatrixXd rhs = Pk.transpose() * (goal - omega.asDiagonal() * base);
+            if (o_.arap) rhs += o_.smoothness * (Pk.transpose() * arapTerm(base, P));
+            tau = G.ldlt().solve(rhs); // Eigen's LDLT reads the lower triangle
+        };
+        if (alone_)
+            tbb::parallel_invoke(fitC, fitTau);
+        else {
+            fitC();
+            fitTau();
+        }
         a.C.setZero();
-        a.C.topLeftCorner(k, k) = svd.matrixU() * svd.matrixV().transpose();
+        a.C.topLeftCorner(k, k) = C;
         a.hasC = true;
-        // τ: least squares of Σ ω_i |base_i + φ_i τ − goal_i/ω_i|² + μ τᵀΛτ.
-        // G is symmetric: its lower triangle alone, by a rank-n update (half the products),
-        // which is all the LDLᵀ factorisation reads.
-        const Eigen::MatrixXd B = omega.cwiseSqrt().asDiagonal() * Pk;
-        Eigen::MatrixXd G = Eigen::MatrixXd::Zero(k, k);
-        G.selfadjointView<Eigen::Lower>().rankUpdate(B.transpose());
-        G.diagonal() += o_.smoothness * S_.lambda.head(k).cwiseMax(0.0);
-        G.diagonal().array() += 1e-12;
-        Eigen::MatrixXd rhs = Pk.transpose() * (goal - omega.asDiagonal() * base);
-        if (o_.arap) rhs += o_.smoothness * (Pk.transpose() * arapTerm(base, P));
         a.tau.setZero();
-        a.tau.topRows(k) = G.ldlt().solve(rhs); // Eigen's LDLT reads the lower triangle
+        a.tau.topRows(k) = tau;
         const Eigen::ArrayXd lambda = S_.lambda.head(k).cwiseMax(0.0).array();
         a.bending = std::sqrt(o_.smoothness * (a.tau.topRows(k).array().square().colwise() * lambda).sum());
     }
@@ -456,6 +473,7 @@ private:
     const std::vector<std::vector<std::pair<int, int>>>& anchorSets_; ///< in work-mesh vertices
     const RefineOptions& o_;
     const TargetSide& targets_;
+    bool alone_ = false; ///< no other alignment runs beside this one
     int K_ = 0;
 };
 
@@ -546,10 +564,17 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     };
     Shape S, T, Sc, Tc;
     const std::size_t fine = options.max_vertices, coarse = std::min(options.hypothesis_vertices, fine);
-    tbb::parallel_invoke([&] { S = prepareShape(source, fine, options.last_shell, "source"); },
-                         [&] { T = prepareShape(target, fine, options.last_shell, "target"); },
-                         [&] { Sc = prepareShape(source, coarse, options.last_shell, "source"); },
-                         [&] { Tc = prepareShape(target, coarse, options.last_shell, "target"); });
+    // Most of this is the fine copies' eigen-solves, each on one thread: they start first (four
+    // tasks handed out as they came took a third longer on two cores).
+    tbb::parallel_invoke(
+        [&] {
+            S = prepareShape(source, fine, options.last_shell, "source");
+            Sc = prepareShape(source, coarse, options.last_shell, "source");
+        },
+        [&] {
+            T = prepareShape(target, fine, options.last_shell, "target");
+            Tc = prepareShape(target, coarse, options.last_shell, "target");
+        });
     // The anchor sets: the seed's (or the landmarks), then the alternatives', on each copy.
     std::vector<const std::vector<std::pair<int, int>>*> sets{&anchors};
     if (!options.landmarks && options.family_starts)
@@ -608,8 +633,8 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     }
     // Each start through every shell and the meshes themselves; the lowest final energy wins.
     const auto align = [&](const Shape& s, const Shape& t, const std::vector<std::vector<std::pair<int, int>>>& w, Alignment& a,
-                           const RefineOptions& o, const TargetSide& targets) {
-        const Aligner aligner(s, t, w, o, targets);
+                           const RefineOptions& o, const TargetSide& targets, bool alone = false) {
+        const Aligner aligner(s, t, w, o, targets, alone);
         const std::vector<int>& shells = targets.shells();
         aligner.start(a);
         aligner.run(a, shells);
@@ -695,7 +720,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         }
         anchorPose(p, q, back.R, back.t);
         const TargetSide sourceTargets(S, shellSchedule(options, Aligner::maxShell(T, S)), options);
-        align(T, S, seedOfBack, back, options, sourceTargets);
+        align(T, S, seedOfBack, back, options, sourceTargets, true);
         out.reverse_energy = back.energy;
         reversed = back.energy < a.energy;
         stage("reverse");
