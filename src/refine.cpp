@@ -722,6 +722,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         const TargetSide sourceTargets(S, shellSchedule(options, Aligner::maxShell(T, S)), options);
         align(T, S, seedOfBack, back, options, sourceTargets, true);
         out.reverse_energy = back.energy;
+        out.reverse_bending = back.bending;
         reversed = back.energy < a.energy;
         stage("reverse");
     }

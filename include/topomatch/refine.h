@@ -119,6 +119,7 @@ struct Refinement {
     std::string deformation;                 ///< the winner's: "arap" or "dirichlet" (forward)
     std::string direction = "forward";       ///< "forward" (the source deformed) or "reverse" (the target)
     double reverse_energy = -1.0;            ///< the target aligned to the source (−1: not aligned so)
+    double reverse_bending = -1.0;           ///< and its √(μ τᵀΛτ) on the target's copy
     std::size_t source_vertices = 0, target_vertices = 0; ///< of the meshes aligned (decimated)
     double seconds = 0.0;
     std::vector<std::pair<std::string, double>> stage_seconds; ///< its parts, in order

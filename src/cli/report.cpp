@@ -112,6 +112,8 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
                                   {"fine_energy", h.fine_energy < 0 ? Json(nullptr) : Json(h.fine_energy)},
                                   {"fine_energy_dirichlet", h.fine_energy_dirichlet < 0 ? Json(nullptr) : Json(h.fine_energy_dirichlet)},
                                   {"bending", h.bending},
+                                  {"fine_bending", h.fine_energy < 0 ? Json(nullptr) : Json(h.fine_bending)},
+                                  {"fine_bending_dirichlet", h.fine_energy_dirichlet < 0 ? Json(nullptr) : Json(h.fine_bending_dirichlet)},
                                   {"won", h.won}});
             if (h.won) start = h.name;
         }
@@ -120,6 +122,7 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
                        {"deformation", f.deformation},
                        {"direction", f.direction},
                        {"reverse_energy", f.reverse_energy < 0 ? Json(nullptr) : Json(f.reverse_energy)},
+                       {"reverse_bending", f.reverse_bending < 0 ? Json(nullptr) : Json(f.reverse_bending)},
                        {"hypotheses", hypotheses},
                        {"shells", f.shells},
                        {"energy", f.energy},
