@@ -261,6 +261,7 @@ TEST_CASE("the method with the refinement keeps the glued figure's parts and non
     CHECK(refined.refinement.deformation == "dirichlet");
     CHECK(refined.refinement.direction == "reverse");
     CHECK(refined.refinement.reverse_energy == refined.refinement.energy);
+    CHECK(refined.refinement.reverse_bending > 0.0); // the free figure moved its arms
     CHECK(after > 0.95);
     // One direction only: the source's alignment gives the map (measured 0.894).
     o.refine.method = RefineMethod::Shells;
@@ -269,6 +270,7 @@ TEST_CASE("the method with the refinement keeps the glued figure's parts and non
     REQUIRE(forward.refined);
     CHECK(forward.refinement.direction == "forward");
     CHECK(forward.refinement.reverse_energy == -1.0);
+    CHECK(forward.refinement.reverse_bending == -1.0);
     CHECK(forward.refinement.energy > refined.refinement.energy);
     const double one = testutil::partAgreement(glued, free, forward.dense, true, false);
     MESSAGE("one direction: parts " << one);
