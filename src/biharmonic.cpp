@@ -67,15 +67,12 @@ private:
 };
 } // namespace
 
-LaplaceEigenpairs laplaceEigenpairs(const Mesh& mesh, int eigenpairs, double tolerance) {
-    const Eigen::Index n = Eigen::Index(mesh.vertices.size());
-    if (n < 4) throw std::invalid_argument("biharmonic: the mesh has fewer than 4 vertices");
-    if (eigenpairs < 1) throw std::invalid_argument("biharmonic: eigenpairs must be positive");
-    const Eigen::SparseMatrix<double> L = cotanLaplacian(mesh);
-    Eigen::VectorXd mass = lumpedMass(mesh);
-    // Vertices in no face get a tiny mass so that M stays positive definite.
-    const double floor = 1e-12 * std::max(mass.maxCoeff(), 1e-300);
-    for (Eigen::Index v = 0; v < n; ++v) mass(v) = std::max(mass(v), floor);
+namespace {
+
+/// The eigenpairs of L φ = λ M φ for a positive diagonal M (`mass`), the constant first.
+LaplaceEigenpairs solveEigenpairs(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass, int eigenpairs,
+                                  double tolerance) {
+    const Eigen::Index n = L.rows();
     Eigen::SparseMatrix<double> M(n, n);
     M.reserve(Eigen::VectorXi::Constant(n, 1));
     for (Eigen::Index v = 0; v < n; ++v) M.insert(v, v) = mass(v);
@@ -103,15 +100,77 @@ LaplaceEigenpairs laplaceEigenpairs(const Mesh& mesh, int eigenpairs, double tol
     const Eigen::Index K = std::min<Eigen::Index>(values.size(), want) - 1;
     LaplaceEigenpairs out;
     out.values = values.segment(1, K);
-    out.vectors.resize(n, K);
-    for (Eigen::Index k = 0; k < K; ++k) {
-        Eigen::VectorXd phi = vectors.col(k + 1);
-        Eigen::Index at = 0;
-        phi.cwiseAbs().maxCoeff(&at);
-        if (phi(at) < 0) phi = -phi; // a fixed sign, for reproducible results
-        out.vectors.col(k) = phi;
-    }
+    out.vectors = vectors.middleCols(1, K);
     out.area = mass.sum();
+    return out;
+}
+
+} // namespace
+
+LaplaceEigenpairs laplaceEigenpairs(const Mesh& mesh, int eigenpairs, double tolerance) {
+    const Eigen::Index n = Eigen::Index(mesh.vertices.size());
+    if (n < 4) throw std::invalid_argument("biharmonic: the mesh has fewer than 4 vertices");
+    if (eigenpairs < 1) throw std::invalid_argument("biharmonic: eigenpairs must be positive");
+    const Eigen::SparseMatrix<double> L = cotanLaplacian(mesh);
+    Eigen::VectorXd mass = lumpedMass(mesh);
+    const double floor = 1e-12 * std::max(mass.maxCoeff(), 1e-300);
+    // A vertex all of whose faces have (next to) no area has no mass and no cotangent weight:
+    // L φ = λ M φ does not determine its value (each such vertex is a null vector of its own).
+    // The problem is solved on the other vertices, and each of these takes the mean of its
+    // edge neighbours' values, nearest ones first.
+    std::vector<Eigen::Index> kept, index(std::size_t(n), -1);
+    for (Eigen::Index v = 0; v < n; ++v)
+        if (mass(v) > floor) index[std::size_t(v)] = Eigen::Index(kept.size()), kept.push_back(v);
+    LaplaceEigenpairs out;
+    if (Eigen::Index(kept.size()) == n || kept.size() < 4) {
+        // Vertices in no face (or a mesh of hardly any area) get a tiny mass so that M stays
+        // positive definite.
+        for (Eigen::Index v = 0; v < n; ++v) mass(v) = std::max(mass(v), floor);
+        out = solveEigenpairs(L, mass, eigenpairs, tolerance);
+    } else {
+        const Eigen::Index r = Eigen::Index(kept.size());
+        std::vector<Eigen::Triplet<double>> entries;
+        Eigen::VectorXd diagonal = Eigen::VectorXd::Zero(r), reducedMass(r);
+        for (Eigen::Index k = 0; k < L.outerSize(); ++k)
+            for (Eigen::SparseMatrix<double>::InnerIterator it(L, k); it; ++it) {
+                const Eigen::Index i = index[std::size_t(it.row())], j = index[std::size_t(it.col())];
+                if (i < 0 || j < 0 || i == j) continue;
+                entries.emplace_back(i, j, it.value());
+                diagonal(i) -= it.value(); // rows sum to zero without the dropped vertices
+            }
+        for (Eigen::Index i = 0; i < r; ++i) entries.emplace_back(i, i, diagonal(i)), reducedMass(i) = mass(kept[std::size_t(i)]);
+        Eigen::SparseMatrix<double> Lr(r, r);
+        Lr.setFromTriplets(entries.begin(), entries.end());
+        const LaplaceEigenpairs reduced = solveEigenpairs(Lr, reducedMass, std::min<int>(eigenpairs, int(r) - 3), tolerance);
+        out.values = reduced.values;
+        out.area = mass.sum();
+        out.vectors = Eigen::MatrixXd::Zero(n, reduced.vectors.cols());
+        for (Eigen::Index i = 0; i < r; ++i) out.vectors.row(kept[std::size_t(i)]) = reduced.vectors.row(i);
+        // The dropped vertices, breadth first from the kept ones along the faces' edges.
+        std::vector<std::vector<int>> around(static_cast<std::size_t>(n));
+        for (const auto& t : mesh.faces)
+            for (int e = 0; e < 3; ++e) around[std::size_t(t[e])].push_back(t[(e + 1) % 3]), around[std::size_t(t[(e + 1) % 3])].push_back(t[e]);
+        std::vector<char> known(std::size_t(n), 0);
+        for (Eigen::Index v : kept) known[std::size_t(v)] = 1;
+        for (bool grew = true; grew;) {
+            grew = false;
+            std::vector<Eigen::Index> next;
+            for (Eigen::Index v = 0; v < n; ++v) {
+                if (known[std::size_t(v)]) continue;
+                int count = 0;
+                Eigen::RowVectorXd sum = Eigen::RowVectorXd::Zero(out.vectors.cols());
+                for (int w : around[std::size_t(v)])
+                    if (known[std::size_t(w)] == 1) sum += out.vectors.row(w), ++count;
+                if (count > 0) out.vectors.row(v) = sum / double(count), next.push_back(v);
+            }
+            for (Eigen::Index v : next) known[std::size_t(v)] = 1, grew = true;
+        }
+    }
+    for (Eigen::Index k = 0; k < out.vectors.cols(); ++k) {
+        Eigen::Index at = 0;
+        out.vectors.col(k).cwiseAbs().maxCoeff(&at);
+        if (out.vectors(at, k) < 0) out.vectors.col(k) = -out.vectors.col(k); // a fixed sign, for reproducible results
+    }
     return out;
 }
 

@@ -86,6 +86,28 @@ TEST_CASE("a re-posed figure: a seed with 40% wrong anchors is refined to the tr
     CHECK(refined < 0.03);
 }
 
+TEST_CASE("a shape against its own copy: every vertex on itself, those with no area too" * doctest::test_suite("slow")) {
+    // figure_free has 8 vertices all of whose faces have zero area (in coincident pairs): the
+    // Laplacian says nothing of them, so their basis values come from their neighbours.
+    const Mesh figure = readMesh(kData + "/figure_free.off");
+    std::vector<std::pair<int, int>> anchors;
+    for (std::size_t v = 0; v < figure.vertices.size(); v += 100) anchors.emplace_back(int(v), int(v));
+    const Refinement r = refineMap(figure, figure, anchors);
+    std::size_t fixed = 0;
+    double worst = 0.0;
+    for (std::size_t v = 0; v < r.dense.size(); ++v) {
+        const double d = (figure.vertices[std::size_t(r.dense[v])] - figure.vertices[v]).norm();
+        fixed += d < 1e-9; // itself or a vertex at the same place
+        worst = std::max(worst, d);
+    }
+    MESSAGE("energy " << r.energy << ", on themselves " << fixed << " of " << figure.vertices.size() << ", worst " << worst);
+    // Measured before the vertices with no area were left out of the eigenproblem: 7048, six
+    // of them up to 0.39 away.
+    CHECK(r.energy < 1e-6);
+    CHECK(r.direction == "forward");
+    CHECK(fixed == figure.vertices.size());
+}
+
 TEST_CASE("a mirrored seed: the refinement finds the unmirrored map" * doctest::test_suite("slow")) {
     const Mesh figure = readMesh(kData + "/figure_free.off");
     const Mesh copy = reposed(figure);
@@ -254,16 +276,17 @@ TEST_CASE("the method with the refinement keeps the glued figure's parts and non
     const double swapped = testutil::partAgreement(glued, free, refined.dense, true, false, LeftForearm, true, LeftUpperArm);
     MESSAGE("parts: seed " << before << ", refined " << after << "; upper arms " << arms << " (other side " << swapped
                            << "), deformation " << refined.refinement.deformation);
-    // Measured: seed 0.744, refined 0.973; upper arms 0.921, none on the other side. Of the
-    // source's alignments the Dirichlet one fits closer than the ARAP one and wins (ARAP alone
-    // gives 0.674, the glued hands holding the arms); then the free figure aligned to the glued
-    // one fits closer still, with no glue to hold its arms, and gives the map.
-    CHECK(refined.refinement.deformation == "dirichlet");
+    // Measured: seed 0.744, refined 0.979; upper arms 0.971, none on the other side. The free
+    // figure aligned to the glued one fits closer than the other way, with no glue to hold its
+    // arms, and gives the map. (Until figure_free's 8 vertices with no area were left out of
+    // its eigenproblem, 2026-12-21: 0.973 and 0.921, with the Dirichlet alignment winning the
+    // forward direction; ARAP wins it now.)
     CHECK(refined.refinement.direction == "reverse");
     CHECK(refined.refinement.reverse_energy == refined.refinement.energy);
     CHECK(refined.refinement.reverse_bending > 0.0); // the free figure moved its arms
     CHECK(after > 0.95);
-    // One direction only: the source's alignment gives the map (measured 0.894).
+    // One direction only: the source's alignment gives the map (measured 0.926; 0.894 before
+    // the vertices with no area were left out).
     o.refine.method = RefineMethod::Shells;
     o.refine.both_directions = false;
     const MethodResult forward = matchShapes(glued, free, o);

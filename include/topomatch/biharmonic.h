@@ -28,7 +28,9 @@ Eigen::SparseMatrix<double> cotanLaplacian(const Mesh& mesh);
 Eigen::VectorXd lumpedMass(const Mesh& mesh);
 
 /// The first K non-constant eigenpairs of L φ = λ M φ (ascending; φ M-orthonormal, each with
-/// its largest entry positive), and the total area.
+/// its largest entry positive), and the total area. Vertices all of whose faces have no area
+/// (no mass, no cotangent weight: the problem says nothing of them) are left out of it and take
+/// the mean of their edge neighbours' values.
 struct LaplaceEigenpairs {
     Eigen::VectorXd values;
     Eigen::MatrixXd vectors; ///< one column per eigenpair
