@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <utility>
 
 namespace topomatch {
 
@@ -152,18 +153,26 @@ LaplaceEigenpairs laplaceEigenpairs(const Mesh& mesh, int eigenpairs, double tol
             for (int e = 0; e < 3; ++e) around[std::size_t(t[e])].push_back(t[(e + 1) % 3]), around[std::size_t(t[(e + 1) % 3])].push_back(t[e]);
         std::vector<char> known(std::size_t(n), 0);
         for (Eigen::Index v : kept) known[std::size_t(v)] = 1;
-        for (bool grew = true; grew;) {
-            grew = false;
-            std::vector<Eigen::Index> next;
-            for (Eigen::Index v = 0; v < n; ++v) {
-                if (known[std::size_t(v)]) continue;
+        std::vector<Eigen::Index> waiting;
+        for (Eigen::Index v = 0; v < n; ++v)
+            if (!known[std::size_t(v)]) waiting.push_back(v);
+        // Each pass gives a value to those next to a known vertex (from the values known before
+        // it); a vertex no kept vertex reaches keeps 0.
+        while (!waiting.empty()) {
+            std::vector<Eigen::Index> reached, still;
+            for (Eigen::Index v : waiting) {
                 int count = 0;
                 Eigen::RowVectorXd sum = Eigen::RowVectorXd::Zero(out.vectors.cols());
                 for (int w : around[std::size_t(v)])
-                    if (known[std::size_t(w)] == 1) sum += out.vectors.row(w), ++count;
-                if (count > 0) out.vectors.row(v) = sum / double(count), next.push_back(v);
+                    if (known[std::size_t(w)]) sum += out.vectors.row(w), ++count;
+                if (count > 0)
+                    out.vectors.row(v) = sum / double(count), reached.push_back(v);
+                else
+                    still.push_back(v);
             }
-            for (Eigen::Index v : next) known[std::size_t(v)] = 1, grew = true;
+            if (reached.empty()) break;
+            for (Eigen::Index v : reached) known[std::size_t(v)] = 1;
+            waiting = std::move(still);
         }
     }
     for (Eigen::Index k = 0; k < out.vectors.cols(); ++k) {
