@@ -148,9 +148,7 @@ LaplaceEigenpairs laplaceEigenpairs(const Mesh& mesh, int eigenpairs, double tol
         out.vectors = Eigen::MatrixXd::Zero(n, reduced.vectors.cols());
         for (Eigen::Index i = 0; i < r; ++i) out.vectors.row(kept[std::size_t(i)]) = reduced.vectors.row(i);
         // The dropped vertices, breadth first from the kept ones along the faces' edges.
-        std::vector<std::vector<int>> around(static_cast<std::size_t>(n));
-        for (const auto& t : mesh.faces)
-            for (int e = 0; e < 3; ++e) around[std::size_t(t[e])].push_back(t[(e + 1) % 3]), around[std::size_t(t[(e + 1) % 3])].push_back(t[e]);
+        const VertexNeighbours around(mesh);
         std::vector<char> known(std::size_t(n), 0);
         for (Eigen::Index v : kept) known[std::size_t(v)] = 1;
         std::vector<Eigen::Index> waiting;

@@ -637,14 +637,12 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
     // or into that image's coarse neighbours.
     std::vector<std::vector<int>> members(dt.mesh.vertices.size()), candidates(dt.mesh.vertices.size());
     for (std::size_t w = 0; w < dt.representative.size(); ++w) members[std::size_t(dt.representative[w])].push_back(int(w));
-    std::vector<std::vector<int>> ring(dt.mesh.vertices.size());
-    for (const auto& t : dt.mesh.faces)
-        for (int k = 0; k < 3; ++k) ring[std::size_t(t[k])].push_back(t[(k + 1) % 3]), ring[std::size_t(t[k])].push_back(t[(k + 2) % 3]);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ring.size(), 256), [&](const auto& range) {
+    const VertexNeighbours ring(dt.mesh);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dt.mesh.vertices.size(), 256), [&](const auto& range) {
         std::vector<int> around;
         for (std::size_t c = range.begin(); c != range.end(); ++c) {
             // Two coarse rings: a seed from anchors that were not moved can be off by more than one.
-            around = ring[c];
+            around.assign(ring[c].begin(), ring[c].end());
             around.push_back(int(c));
             for (int a : ring[c]) around.insert(around.end(), ring[std::size_t(a)].begin(), ring[std::size_t(a)].end());
             std::sort(around.begin(), around.end());

@@ -58,6 +58,24 @@ VertexFaces::VertexFaces(const Mesh& mesh) : start(mesh.vertices.size() + 1, 0) 
         for (int v : mesh.faces[f]) faces[fill[v]++] = f;
 }
 
+VertexNeighbours::VertexNeighbours(const Mesh& mesh) : start(mesh.vertices.size() + 1, 0) {
+    std::vector<std::vector<int>> rows(mesh.vertices.size());
+    for (const auto& t : mesh.faces)
+        for (int e = 0; e < 3; ++e) {
+            const int a = t[e], b = t[(e + 1) % 3];
+            if (a == b) continue;
+            rows[std::size_t(a)].push_back(b);
+            rows[std::size_t(b)].push_back(a);
+        }
+    for (std::size_t v = 0; v < rows.size(); ++v) {
+        std::sort(rows[v].begin(), rows[v].end());
+        rows[v].erase(std::unique(rows[v].begin(), rows[v].end()), rows[v].end());
+        start[v + 1] = start[v] + int(rows[v].size());
+    }
+    vertices.reserve(std::size_t(start.back()));
+    for (const auto& r : rows) vertices.insert(vertices.end(), r.begin(), r.end());
+}
+
 std::vector<int> faceComponents(const Mesh& mesh, int* count) {
     UnionFind uf(mesh.vertices.size());
     for (const auto& t : mesh.faces) {

@@ -96,17 +96,53 @@ Shape prepareShape(const Mesh& mesh, std::size_t maxVertices, int eigenpairs, co
     return s;
 }
 
-/// Area-weighted vertex normals of `faces` at positions P (zero for vertices in no face).
+/// Area-weighted vertex normals of `mesh`'s faces at positions P. A face of next to no area in
+/// the mesh's own positions is left out (moved, it would turn any way), and a vertex none of
+/// whose faces is left takes the normalised sum of its neighbours' normals, breadth first
+/// (zero for a vertex in no face).
 RowMatrix vertexNormals(const Mesh& mesh, const Eigen::MatrixXd& P) {
+    std::vector<double> area(mesh.faces.size());
+    double largest = 0.0;
+    for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+        const auto& t = mesh.faces[f];
+        area[f] = (mesh.vertices[std::size_t(t[1])] - mesh.vertices[std::size_t(t[0])])
+                      .cross(mesh.vertices[std::size_t(t[2])] - mesh.vertices[std::size_t(t[0])])
+                      .norm();
+        largest = std::max(largest, area[f]);
+    }
     RowMatrix N = RowMatrix::Zero(P.rows(), 3);
-    for (const auto& f : mesh.faces) {
-        const Eigen::Vector3d a = P.row(f[0]), b = P.row(f[1]), c = P.row(f[2]);
+    std::vector<char> inFace(std::size_t(P.rows()), 0), known(std::size_t(P.rows()), 0);
+    for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+        const auto& t = mesh.faces[f];
+        for (int v : t) inFace[std::size_t(v)] = 1;
+        if (area[f] <= 1e-12 * largest) continue;
+        const Eigen::Vector3d a = P.row(t[0]), b = P.row(t[1]), c = P.row(t[2]);
         const Eigen::Vector3d n = (b - a).cross(c - a);
-        for (int v : f) N.row(v) += n.transpose();
+        for (int v : t) N.row(v) += n.transpose(), known[std::size_t(v)] = 1;
     }
     for (Eigen::Index v = 0; v < N.rows(); ++v) {
         const double len = N.row(v).norm();
         if (len > 0.0) N.row(v) /= len;
+    }
+    std::vector<int> waiting;
+    for (std::size_t v = 0; v < inFace.size(); ++v)
+        if (inFace[v] && !known[v]) waiting.push_back(int(v));
+    if (waiting.empty()) return N;
+    // Each pass gives a normal to those next to a vertex that had one before it.
+    const VertexNeighbours around(mesh);
+    while (!waiting.empty()) {
+        std::vector<int> reached, still;
+        for (int v : waiting) {
+            Eigen::RowVector3d sum = Eigen::RowVector3d::Zero();
+            bool any = false;
+            for (int w : around[std::size_t(v)])
+                if (known[std::size_t(w)]) sum += N.row(w), any = true;
+            (any ? reached : still).push_back(v);
+            if (any && sum.norm() > 0.0) N.row(v) = sum.normalized();
+        }
+        if (reached.empty()) break;
+        for (int v : reached) known[std::size_t(v)] = 1;
+        waiting = std::move(still);
     }
     return N;
 }
@@ -512,14 +548,9 @@ std::vector<int> carryToInputs(const Shape& S, const Shape& T, const Eigen::Matr
                                const std::vector<int>& image, double normalWeight) {
     const std::size_t n = S.full.vertices.size(), m = T.full.vertices.size();
     const RowMatrix Ns = vertexNormals(S.full, P), Nt = vertexNormals(T.full, Y);
-    std::vector<std::vector<int>> members(std::size_t(T.X.rows())), around(std::size_t(T.X.rows()));
+    std::vector<std::vector<int>> members(std::size_t(T.X.rows()));
     for (std::size_t w = 0; w < m; ++w) members[std::size_t(T.dec.representative[w])].push_back(int(w));
-    for (const auto& f : T.dec.mesh.faces)
-        for (int e = 0; e < 3; ++e) around[std::size_t(f[e])].push_back(f[(e + 1) % 3]);
-    for (auto& l : around) {
-        std::sort(l.begin(), l.end());
-        l.erase(std::unique(l.begin(), l.end()), l.end());
-    }
+    const VertexNeighbours around(T.dec.mesh);
     std::vector<int> dense(n, -1);
     const double wn2 = normalWeight * normalWeight;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {

@@ -4,6 +4,7 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 
 using namespace topomatch;
@@ -28,6 +29,34 @@ TEST_CASE("torus has genus 1 and the double torus genus 2") {
     const Topology d = analyzeTopology(makeDoubleTorus(1.0, 0.35, 0.05));
     CHECK(d.closed_manifold);
     CHECK(d.genus == 2);
+}
+
+TEST_CASE("edge neighbours: each once, ascending, both ways, on closed and open meshes") {
+    const Mesh m = makeSphere(1.0, 3);
+    const VertexNeighbours n(m);
+    std::size_t fives = 0, sixes = 0;
+    for (std::size_t v = 0; v < m.vertices.size(); ++v) {
+        const auto row = n[v];
+        fives += row.size() == 5, sixes += row.size() == 6;
+        for (const int* w = row.begin(); w != row.end(); ++w) {
+            if (w + 1 != row.end()) CHECK(*w < *(w + 1));
+            const auto back = n[std::size_t(*w)];
+            CHECK(std::find(back.begin(), back.end(), int(v)) != back.end());
+        }
+    }
+    CHECK(fives == 12); // the icosahedron's corners
+    CHECK(sixes == 630);
+    CHECK(n.vertices.size() == 2 * 1920);
+    // A boundary edge counts both ways too: one triangle gives every vertex two neighbours.
+    Mesh t;
+    t.vertices = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(5, 5, 5)};
+    t.faces = {{0, 1, 2}};
+    const VertexNeighbours o(t);
+    CHECK(o[0].size() == 2);
+    CHECK(o[1].size() == 2);
+    CHECK(o[2].size() == 2);
+    CHECK(o[3].size() == 0); // in no face
+    CHECK(*o[2].begin() == 0);
 }
 
 TEST_CASE("non-manifold vertex and edge are detected") {

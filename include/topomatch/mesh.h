@@ -54,6 +54,21 @@ struct VertexFaces {
     explicit VertexFaces(const Mesh& mesh);
 };
 
+/// Vertex → its edge neighbours in compressed rows, each row ascending without repeats: the
+/// neighbours of vertex v are vertices[start[v]] … vertices[start[v+1] − 1], or row v.
+struct VertexNeighbours {
+    std::vector<int> start, vertices;
+    explicit VertexNeighbours(const Mesh& mesh);
+    struct Row {
+        const int *first, *last;
+        const int* begin() const { return first; }
+        const int* end() const { return last; }
+        std::size_t size() const { return std::size_t(last - first); }
+    };
+    /// The neighbours of vertex v:  for (int w : neighbours[v]) …
+    Row operator[](std::size_t v) const { return {vertices.data() + start[v], vertices.data() + start[v + 1]}; }
+};
+
 /// Edge/vertex/component counts, manifoldness and genus.
 Topology analyzeTopology(const Mesh& mesh);
 
