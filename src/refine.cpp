@@ -693,40 +693,31 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     // that come as close on the small copies, and a shape's symmetries tie exactly.
     if (!starts.empty() && starts[0].seed == 0 && std::find(order.begin(), order.end(), 0) == order.end())
         order.push_back(0);
-    // With `arap`, each finalist is aligned twice on the finer copies: as rigidly as possible,
-    // and with the Dirichlet energy alone. Parts glued in the source hold the ARAP deformation
-    // back where the Dirichlet energy lets the data pull them apart, while ARAP follows the
-    // turns of limbs. Of the finalists' alignments the one that fits the target closest
-    // (lowest product-space energy) wins.
-    RefineOptions dirichlet = options;
-    dirichlet.arap = false;
-    const std::size_t models = options.arap ? 2 : 1;
-    std::vector<Alignment> finalists(order.size() * models);
+    // The finalists on the finer copies; the one that fits the target closest (lowest
+    // product-space energy) wins. (Each was also aligned with the Dirichlet energy alone until
+    // 2026-12-21, for parts glued in the source that hold ARAP back; the other direction,
+    // which deforms the target, does that now, and no map of the dev data changed without it.)
+    std::vector<Alignment> finalists(order.size());
     std::vector<std::vector<int>> schedules(finalists.size());
     const TargetSide fineTargets(T, shellSchedule(options, Aligner::maxShell(S, T)), options);
     tbb::parallel_for(std::size_t(0), finalists.size(), [&](std::size_t f) {
-        finalists[f] = starts[order[f / models]];
-        schedules[f] = align(S, T, work, finalists[f], f % models == 0 ? options : dirichlet, fineTargets);
+        finalists[f] = starts[order[f]];
+        schedules[f] = align(S, T, work, finalists[f], options, fineTargets);
     });
-    for (std::size_t f = 0; f < order.size(); ++f)
-        for (std::size_t m = 0; m < models; ++m) {
-            auto& h = out.hypotheses[order[f]];
-            (m == 0 ? h.fine_energy : h.fine_energy_dirichlet) = finalists[f * models + m].energy;
-            (m == 0 ? h.fine_bending : h.fine_bending_dirichlet) = finalists[f * models + m].bending;
-        }
+    for (std::size_t f = 0; f < order.size(); ++f) {
+        out.hypotheses[order[f]].fine_energy = finalists[f].energy;
+        out.hypotheses[order[f]].fine_bending = finalists[f].bending;
+    }
     // The closest fit wins. Energies within a millionth of the unit-area shapes' size are float
-    // noise (a shape and its copy fit to 1e-15 under each of its symmetries): such ties go to
-    // the start listed first (the seed before the others), then to ARAP.
+    // noise (a shape and its copy fit to 1e-6 or less under each of its symmetries): such ties
+    // go to the start listed first (the seed before the others).
     double least = std::numeric_limits<double>::infinity();
     for (const auto& a : finalists) least = std::min(least, a.energy);
-    const auto before = [&](std::size_t x, std::size_t y) { // in the list of starts, then ARAP first
-        return order[x / models] != order[y / models] ? order[x / models] < order[y / models] : x % models < y % models;
-    };
     std::size_t chosen = finalists.size();
     for (std::size_t at = 0; at < finalists.size(); ++at)
-        if (finalists[at].energy <= least + 1e-6 && (chosen == finalists.size() || before(at, chosen))) chosen = at;
-    const std::size_t win = order[chosen / models];
-    out.deformation = options.arap && chosen % models == 0 ? "arap" : "dirichlet";
+        if (finalists[at].energy <= least + 1e-6 && (chosen == finalists.size() || order[at] < order[chosen])) chosen = at;
+    const std::size_t win = order[chosen];
+    out.deformation = options.arap ? "arap" : "dirichlet";
     out.shells = schedules[chosen];
     Alignment a = std::move(finalists[chosen]);
     out.hypotheses[win].won = true;

@@ -59,7 +59,6 @@ int main(int argc, char** argv) {
         const topomatch::Refinement r = topomatch::refineMap(s, t, pairs, o, alternatives);
         for (const auto& h : r.hypotheses)
             std::printf("  %-10s %.5f %.5f  bend %.5f %.5f%s\n", h.name.c_str(), h.energy, h.fine_energy, h.bending, h.fine_bending, h.won ? " *" : "");
-        for (const auto& h : r.hypotheses) if (h.fine_energy_dirichlet >= 0) std::printf("  %-10s dirichlet %.5f bend %.5f\n", h.name.c_str(), h.fine_energy_dirichlet, h.fine_bending_dirichlet);
         std::printf("deformation %s\n", r.deformation.c_str());
         std::printf("energy %.5f, %zu shells to k=%d, %zu/%zu vertices, %.2f s\n", r.energy, r.shells.size(),
                     r.shells.back(), r.source_vertices, r.target_vertices, r.seconds);

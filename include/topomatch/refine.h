@@ -26,10 +26,8 @@
 // tell apart, an extrinsic fit can), each with its own anchors, and the four proper
 // rotations that align the principal axes (starts that need no seed). The `finalists` of
 // least final product-space energy plus the displacement's Dirichlet energy (as a length),
-// and the seed's start always, are aligned again on the finer copies, twice: as rigidly as
-// possible and with the Dirichlet energy alone (parts glued in the source hold an ARAP
-// deformation back where the Dirichlet energy lets the data pull them apart). Of those
-// alignments the one of lowest energy, the closest fit, wins; energies within 1e-6 are ties
+// and the seed's start always, are aligned again on the finer copies. Of those alignments the
+// one of lowest energy, the closest fit, wins; energies within 1e-6 are ties
 // (a symmetric shape fits equally under each symmetry), won by the start listed first, the
 // seed. Then the other direction: the target is aligned to the source in the same way (ARAP),
 // seeded by the winner's map at `reverse_anchors` source vertices spread by farthest points
@@ -83,8 +81,7 @@ struct RefineOptions {
     double anchor_fade = 1.0;       ///< their weight falls as (first_shell / k)^anchor_fade
     bool seedless_starts = true;    ///< also try the principal-axis starts
     bool family_starts = true;      ///< also try the alternatives' sparse maps (the EM's other families)
-    /// Regularise as rigidly as possible, the finalists also with τᵀΛτ alone, the closer fit
-    /// winning (false: τᵀΛτ alone, the first version of the refinement).
+    /// Regularise as rigidly as possible (false: τᵀΛτ alone, the first version of the refinement).
     bool arap = true;
     /// The anchors are a user's landmarks: trusted, so they are the only start and their
     /// weight does not fade with k (and the map is not aligned the other way).
@@ -107,8 +104,6 @@ struct RefineHypothesis {
     /// √(μ τᵀΛτ), the displacement's Dirichlet energy as a length, on each copy: the starts
     /// are ranked by energy + bending.
     double bending = 0.0, fine_bending = 0.0;
-    /// The finalists' fine energy and bending with the Dirichlet energy alone (with `arap`; −1: not aligned so)
-    double fine_energy_dirichlet = -1.0, fine_bending_dirichlet = -1.0;
 };
 
 struct Refinement {
@@ -116,7 +111,7 @@ struct Refinement {
     std::vector<RefineHypothesis> hypotheses; ///< in the order tried
     std::vector<int> shells;                 ///< the k of each shell, in order
     double energy = 0.0;                     ///< of the winner at the finest shell (of the direction kept)
-    std::string deformation;                 ///< the winner's: "arap" or "dirichlet" (forward)
+    std::string deformation;                 ///< the regulariser: "arap" or "dirichlet" (RefineOptions::arap)
     std::string direction = "forward";       ///< "forward" (the source deformed) or "reverse" (the target)
     double reverse_energy = -1.0;            ///< the target aligned to the source (−1: not aligned so)
     double reverse_bending = -1.0;           ///< and its √(μ τᵀΛτ) on the target's copy

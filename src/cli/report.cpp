@@ -110,10 +110,8 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
             hypotheses.push_back({{"start", h.name},
                                   {"energy", h.energy},
                                   {"fine_energy", h.fine_energy < 0 ? Json(nullptr) : Json(h.fine_energy)},
-                                  {"fine_energy_dirichlet", h.fine_energy_dirichlet < 0 ? Json(nullptr) : Json(h.fine_energy_dirichlet)},
                                   {"bending", h.bending},
                                   {"fine_bending", h.fine_energy < 0 ? Json(nullptr) : Json(h.fine_bending)},
-                                  {"fine_bending_dirichlet", h.fine_energy_dirichlet < 0 ? Json(nullptr) : Json(h.fine_bending_dirichlet)},
                                   {"won", h.won}});
             if (h.won) start = h.name;
         }
