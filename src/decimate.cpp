@@ -64,7 +64,7 @@ struct Candidate {
 
 } // namespace
 
-Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonManifold) {
+Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonManifold, bool persist) {
     constexpr double kTurn = 0.5;
     constexpr double kSliver = 0.1;
     const std::size_t n = mesh.vertices.size();
@@ -162,15 +162,34 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonMa
         if (vu) a.bits |= 0x80000000u;
         heap.push(a);
     };
-    for (int v = 0; v < int(n); ++v) {
-        neighbours(v, ring);
-        for (int w : ring)
-            if (w > v) push(v, w);
-    }
+    const auto queueAll = [&] {
+        for (int v = 0; v < int(n); ++v) {
+            if (!alive[std::size_t(v)]) continue;
+            neighbours(v, ring);
+            for (int w : ring)
+                if (w > v) push(v, w);
+        }
+    };
+    queueAll();
 
-    std::size_t remaining = n;
+    std::size_t remaining = n, atLastPass = n + 1;
     std::vector<int> common;
-    while (remaining > targetVertices && !heap.empty()) {
+    // A vertex with three neighbours is not moved at first. On fine meshes (a TOPKIDS kid
+    // subdivided twice and jittered, 137K vertices, stalled at 7.4K of the 1000 asked for)
+    // such vertices pile up where collapses were refused and block their neighbours, and the
+    // queue runs dry: with `persist`, every edge is then queued again with such vertices
+    // allowed to move (their one remaining face is checked like any other; only a
+    // tetrahedron would fold, and there b has three neighbours too), pass after pass while a
+    // pass collapses anything.
+    bool keepThree = true;
+    while (remaining > targetVertices) {
+        if (heap.empty()) {
+            if (!persist || remaining == atLastPass) break;
+            atLastPass = remaining;
+            keepThree = false;
+            queueAll();
+            continue;
+        }
         const Candidate c = heap.pop();
         const int a = c.from, b = c.to();
         // A candidate is out of date when a collapse into one of its vertices changed the
@@ -183,7 +202,7 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonMa
         neighbours(a, ring);
         if (!std::binary_search(ring.begin(), ring.end(), b)) continue;
         neighbours(b, ringB);
-        if (ring.size() <= 3 || ringB.size() <= 3) continue;
+        if ((keepThree && ring.size() <= 3) || ringB.size() <= 3) continue;
         // Link condition: the common neighbours are exactly the vertices opposite the edge.
         common.clear();
         std::set_intersection(ring.begin(), ring.end(), ringB.begin(), ringB.end(), std::back_inserter(common));

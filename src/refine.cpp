@@ -59,7 +59,8 @@ Shape prepareShape(const Mesh& mesh, std::size_t maxVertices, int eigenpairs, co
     centre /= area;
     const double scale = 1.0 / std::sqrt(area);
     for (auto& p : s.full.vertices) p = (p - centre) * scale;
-    s.dec = decimate(s.full, maxVertices, true);
+    // The alignment's cost follows the copy's size: it must reach it on fine meshes too.
+    s.dec = decimate(s.full, maxVertices, true, true);
     const Mesh& w = s.dec.mesh;
     const Eigen::Index n = Eigen::Index(w.vertices.size());
     s.X.resize(n, 3);

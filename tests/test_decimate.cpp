@@ -5,6 +5,8 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <set>
 
 using namespace topomatch;
@@ -36,6 +38,40 @@ TEST_CASE("decimating a torus keeps genus 1 and maps every vertex to a nearby su
     CHECK(worst < 0.5);
     // Deterministic.
     CHECK(decimate(m, 1000).original == d.original);
+}
+
+TEST_CASE("a fine jittered torus reaches the vertex count asked for, with persist") {
+    // 73,728 vertices moved by up to 5% of an edge, as a scan's noise: vertices with three
+    // neighbours pile up where collapses are refused, and unless they may move the queue
+    // runs dry at 2063 of the 1000 asked for.
+    Mesh m = makeTorus(1.0, 0.4, 384, 192);
+    const double jitter = 0.05 * 2.0 * M_PI * 0.6 / 384;
+    for (std::size_t v = 0; v < m.vertices.size(); ++v)
+        for (int k = 0; k < 3; ++k) {
+            std::uint64_t h = (v * 3 + std::uint64_t(k) + 1) * 0x9E3779B97F4A7C15ull;
+            h ^= h >> 29;
+            h *= 0xBF58476D1CE4E5B9ull;
+            h ^= h >> 32;
+            m.vertices[v](k) += jitter * (double(h % 2001) / 1000.0 - 1.0);
+        }
+    CHECK(decimate(m, 1000).mesh.vertices.size() > 2000); // without `persist`, as the matcher uses it (2063)
+    const Decimation d = decimate(m, 1000, false, true);
+    REQUIRE(d.decimated);
+    CHECK(d.mesh.vertices.size() == 1000);
+    const Topology t = analyzeTopology(d.mesh);
+    CHECK(t.closed_manifold);
+    CHECK(t.genus == 1);
+    CHECK(t.components == 1);
+    // No sliver and no turned face: every coarse face is at least as good as the rule asks.
+    for (const auto& f : d.mesh.faces) {
+        const Eigen::Vector3d& p = d.mesh.vertices[std::size_t(f[0])];
+        const Eigen::Vector3d& q = d.mesh.vertices[std::size_t(f[1])];
+        const Eigen::Vector3d& r = d.mesh.vertices[std::size_t(f[2])];
+        const double longest = std::max({(q - p).squaredNorm(), (r - q).squaredNorm(), (p - r).squaredNorm()});
+        REQUIRE((q - p).cross(r - p).norm() >= 0.1 * longest);
+    }
+    for (std::size_t v = 0; v < m.vertices.size(); ++v)
+        REQUIRE(d.original[std::size_t(d.representative[v])] >= 0);
 }
 
 TEST_CASE("meshes it should not touch come back unchanged") {

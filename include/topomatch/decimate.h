@@ -5,7 +5,11 @@
 // neighbour where it is, so every coarse vertex is an input vertex (`original`), and every
 // input vertex has the coarse vertex it was merged into (`representative`): a connected patch
 // of the surface around it. Collapses that would change the topology (the link condition),
-// turn a face by more than 60°, leave a sliver or touch a boundary vertex are refused. The
+// turn a face by more than 60°, leave a sliver or touch a boundary vertex are refused, and a
+// vertex with three neighbours is not moved. On fine meshes the queue can run dry well above
+// the target (such vertices pile up where collapses were refused); with `persist` every edge
+// is then queued again with those vertices allowed to move, pass after pass while a pass
+// collapses anything (the result is the same where the first pass reaches the target). The
 // matcher uses it to run its distance computations at the resolution its samples need.
 // Non-manifold meshes come back unchanged, unless `lockNonManifold`: then the vertices on
 // non-manifold edges and those whose faces make several fans are kept with every edge at them.
@@ -28,6 +32,6 @@ struct Decimation {
     bool decimated = false;          ///< false: the input came back as it was
 };
 
-Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonManifold = false);
+Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonManifold = false, bool persist = false);
 
 } // namespace topomatch
