@@ -12,6 +12,7 @@
 #include <tbb/parallel_invoke.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -172,6 +173,11 @@ public:
     RowTree& operator=(const RowTree&) = delete;
 
     const RowMatrix& rows() const { return rows_; }
+
+    /// The k nearest rows to `query` (k ≤ rows), nearest first; returns how many were found.
+    std::size_t nearest(const double* query, std::size_t k, std::size_t* index, double* squaredDistance) const {
+        return tree_.knnSearch(query, k, index, squaredDistance);
+    }
 
     /// For each row of `queries`, the nearest row and the distance to it.
     void nearest(const RowMatrix& queries, std::vector<int>& index, std::vector<double>& distance) const {
@@ -554,20 +560,41 @@ std::vector<int> carryToInputs(const Shape& S, const Shape& T, const Eigen::Matr
     const VertexNeighbours around(T.dec.mesh);
     std::vector<int> dense(n, -1);
     const double wn2 = normalWeight * normalWeight;
+    // On fine meshes the candidates are many (a 766K-vertex target: ~1300 for each of 550K
+    // source vertices, 22 s), so they are searched through a k-d tree over the target's
+    // [position, weighted normal]: of a source vertex's nearest rows, those in its region are
+    // scored as below, and the region's best is among them unless none of them is in it (then
+    // every candidate is scored).
+    RowMatrix rows(Eigen::Index(m), 6);
+    rows.leftCols(3) = Y;
+    rows.rightCols(3) = normalWeight * Nt;
+    const RowTree tree(std::move(rows));
+    constexpr std::size_t kNearest = 16;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {
+        std::array<std::size_t, kNearest> found;
+        std::array<double, kNearest> squared;
+        Eigen::Matrix<double, 1, 6> query;
         for (std::size_t v = r.begin(); v < r.end(); ++v) {
             const int coarse = image[std::size_t(S.dec.representative[v])];
+            const auto region = around[std::size_t(coarse)];
             double best = std::numeric_limits<double>::infinity();
             int at = -1;
-            const auto consider = [&](int c) {
-                for (int w : members[std::size_t(c)]) {
-                    const double d = (P.row(Eigen::Index(v)) - Y.row(w)).squaredNorm() +
-                                     wn2 * (Ns.row(Eigen::Index(v)) - Nt.row(w)).squaredNorm();
-                    if (d < best || (d == best && w < at)) best = d, at = w;
-                }
+            const auto score = [&](int w) {
+                const double d = (P.row(Eigen::Index(v)) - Y.row(w)).squaredNorm() +
+                                 wn2 * (Ns.row(Eigen::Index(v)) - Nt.row(w)).squaredNorm();
+                if (d < best || (d == best && w < at)) best = d, at = w;
             };
-            consider(coarse);
-            for (int c : around[std::size_t(coarse)]) consider(c);
+            query << P.row(Eigen::Index(v)), normalWeight * Ns.row(Eigen::Index(v));
+            const std::size_t k = tree.nearest(query.data(), std::min(kNearest, m), found.data(), squared.data());
+            for (std::size_t i = 0; i < k; ++i) {
+                const int w = int(found[i]), c = T.dec.representative[std::size_t(w)];
+                if (c == coarse || std::binary_search(region.begin(), region.end(), c)) score(w);
+            }
+            if (at < 0) {
+                for (int w : members[std::size_t(coarse)]) score(w);
+                for (int c : region)
+                    for (int w : members[std::size_t(c)]) score(w);
+            }
             dense[v] = at >= 0 ? at : T.dec.original[std::size_t(coarse)];
         }
     });
