@@ -147,30 +147,19 @@ LaplaceEigenpairs laplaceEigenpairs(const Mesh& mesh, int eigenpairs, double tol
         out.area = mass.sum();
         out.vectors = Eigen::MatrixXd::Zero(n, reduced.vectors.cols());
         for (Eigen::Index i = 0; i < r; ++i) out.vectors.row(kept[std::size_t(i)]) = reduced.vectors.row(i);
-        // The dropped vertices, breadth first from the kept ones along the faces' edges.
+        // The dropped vertices, breadth first from the kept ones along the faces' edges: each
+        // takes the mean of its neighbours nearer the kept ones; one no kept vertex reaches keeps 0.
         const VertexNeighbours around(mesh);
         std::vector<char> known(std::size_t(n), 0);
         for (Eigen::Index v : kept) known[std::size_t(v)] = 1;
-        std::vector<Eigen::Index> waiting;
-        for (Eigen::Index v = 0; v < n; ++v)
-            if (!known[std::size_t(v)]) waiting.push_back(v);
-        // Each pass gives a value to those next to a known vertex (from the values known before
-        // it); a vertex no kept vertex reaches keeps 0.
-        while (!waiting.empty()) {
-            std::vector<Eigen::Index> reached, still;
-            for (Eigen::Index v : waiting) {
-                int count = 0;
-                Eigen::RowVectorXd sum = Eigen::RowVectorXd::Zero(out.vectors.cols());
-                for (int w : around[std::size_t(v)])
-                    if (known[std::size_t(w)]) sum += out.vectors.row(w), ++count;
-                if (count > 0)
-                    out.vectors.row(v) = sum / double(count), reached.push_back(v);
-                else
-                    still.push_back(v);
-            }
-            if (reached.empty()) break;
-            for (Eigen::Index v : reached) known[std::size_t(v)] = 1;
-            waiting = std::move(still);
+        const BreadthFirst order = breadthFirst(around, known);
+        for (int v : order.reached) {
+            int count = 0;
+            Eigen::RowVectorXd sum = Eigen::RowVectorXd::Zero(out.vectors.cols());
+            for (int w : around[std::size_t(v)])
+                if (order.depth[std::size_t(w)] >= 0 && order.depth[std::size_t(w)] < order.depth[std::size_t(v)])
+                    sum += out.vectors.row(w), ++count;
+            out.vectors.row(v) = sum / double(count);
         }
     }
     for (Eigen::Index k = 0; k < out.vectors.cols(); ++k) {

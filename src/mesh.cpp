@@ -76,6 +76,22 @@ VertexNeighbours::VertexNeighbours(const Mesh& mesh) : start(mesh.vertices.size(
     for (const auto& r : rows) vertices.insert(vertices.end(), r.begin(), r.end());
 }
 
+BreadthFirst breadthFirst(const VertexNeighbours& neighbours, const std::vector<char>& from) {
+    BreadthFirst out;
+    out.depth.assign(from.size(), -1);
+    std::vector<int> front;
+    for (std::size_t v = 0; v < from.size(); ++v)
+        if (from[v]) out.depth[v] = 0, front.push_back(int(v));
+    for (int k = 1; !front.empty(); ++k) {
+        const std::size_t first = out.reached.size();
+        for (int v : front)
+            for (int w : neighbours[std::size_t(v)])
+                if (out.depth[std::size_t(w)] < 0) out.depth[std::size_t(w)] = k, out.reached.push_back(w);
+        front.assign(out.reached.begin() + std::ptrdiff_t(first), out.reached.end());
+    }
+    return out;
+}
+
 std::vector<int> faceComponents(const Mesh& mesh, int* count) {
     UnionFind uf(mesh.vertices.size());
     for (const auto& t : mesh.faces) {

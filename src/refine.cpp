@@ -126,25 +126,15 @@ RowMatrix vertexNormals(const Mesh& mesh, const Eigen::MatrixXd& P) {
         const double len = N.row(v).norm();
         if (len > 0.0) N.row(v) /= len;
     }
-    std::vector<int> waiting;
-    for (std::size_t v = 0; v < inFace.size(); ++v)
-        if (inFace[v] && !known[v]) waiting.push_back(int(v));
-    if (waiting.empty()) return N;
-    // Each pass gives a normal to those next to a vertex that had one before it.
+    if (std::equal(inFace.begin(), inFace.end(), known.begin())) return N;
+    // The others outwards from those, each from its neighbours nearer them.
     const VertexNeighbours around(mesh);
-    while (!waiting.empty()) {
-        std::vector<int> reached, still;
-        for (int v : waiting) {
-            Eigen::RowVector3d sum = Eigen::RowVector3d::Zero();
-            bool any = false;
-            for (int w : around[std::size_t(v)])
-                if (known[std::size_t(w)]) sum += N.row(w), any = true;
-            (any ? reached : still).push_back(v);
-            if (any && sum.norm() > 0.0) N.row(v) = sum.normalized();
-        }
-        if (reached.empty()) break;
-        for (int v : reached) known[std::size_t(v)] = 1;
-        waiting = std::move(still);
+    const BreadthFirst order = breadthFirst(around, known);
+    for (int v : order.reached) {
+        Eigen::RowVector3d sum = Eigen::RowVector3d::Zero();
+        for (int w : around[std::size_t(v)])
+            if (order.depth[std::size_t(w)] >= 0 && order.depth[std::size_t(w)] < order.depth[std::size_t(v)]) sum += N.row(w);
+        if (sum.norm() > 0.0) N.row(v) = sum.normalized();
     }
     return N;
 }

@@ -59,6 +59,21 @@ TEST_CASE("edge neighbours: each once, ascending, both ways, on closed and open 
     CHECK(*o[2].begin() == 0);
 }
 
+TEST_CASE("breadth-first passes: depth in edges, by depth, unreached vertices left out") {
+    // A strip of four triangles along x, and one vertex in no face.
+    Mesh m;
+    for (int i = 0; i < 6; ++i) m.vertices.emplace_back(i / 2, i % 2, 0);
+    m.vertices.emplace_back(9, 9, 9);
+    m.faces = {{0, 2, 1}, {1, 2, 3}, {2, 4, 3}, {3, 4, 5}};
+    std::vector<char> from(m.vertices.size(), 0);
+    from[0] = 1;
+    const BreadthFirst b = breadthFirst(VertexNeighbours(m), from);
+    CHECK(b.depth == std::vector<int>{0, 1, 1, 2, 2, 3, -1});
+    REQUIRE(b.reached.size() == 5);
+    for (std::size_t k = 1; k < b.reached.size(); ++k)
+        CHECK(b.depth[std::size_t(b.reached[k - 1])] <= b.depth[std::size_t(b.reached[k])]);
+}
+
 TEST_CASE("non-manifold vertex and edge are detected") {
     // Two tetrahedra sharing one vertex (a pinch point): every edge has two faces.
     Mesh a = makeSphere(1.0, 0);

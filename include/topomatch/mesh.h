@@ -69,6 +69,14 @@ struct VertexNeighbours {
     Row operator[](std::size_t v) const { return {vertices.data() + start[v], vertices.data() + start[v + 1]}; }
 };
 
+/// Breadth-first passes along the edges from the vertices marked in `from`. To fill values
+/// outwards, visit `reached` in order and let each vertex read its neighbours of lower depth.
+struct BreadthFirst {
+    std::vector<int> depth;   ///< 0 for the marked vertices, k for one first reached in pass k, −1 for one never reached
+    std::vector<int> reached; ///< the vertices of depth ≥ 1, by depth
+};
+BreadthFirst breadthFirst(const VertexNeighbours& neighbours, const std::vector<char>& from);
+
 /// Edge/vertex/component counts, manifoldness and genus.
 Topology analyzeTopology(const Mesh& mesh);
 
