@@ -592,7 +592,8 @@ Match matchResolution(const Mesh& source, const Mesh& target, const MatchOptions
 /// per sample: the sampling radius still spans about 3 coarse edges), and the map is carried
 /// back: a source vertex takes the image of the coarse vertex it was merged into. On two
 /// 50K-vertex surfaces with 280 samples this is most of the difference between 13 s and a
-/// few seconds; meshes up to 2.5 times the coarse size are matched as they are.
+/// few seconds; meshes up to 2.5 times the coarse size are matched as they are, and so are
+/// non-manifold ones up to MatchOptions::whole_non_manifold vertices.
 Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions& options) {
     const int count = options.samples > 0 ? options.samples
                                           : defaultSampleCount(std::max(source.vertices.size(), target.vertices.size()));
@@ -602,8 +603,10 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
     if (options.on_stage) options.on_stage("decimate");
     auto clock = std::chrono::steady_clock::now();
     Decimation ds, dt;
-    tbb::parallel_invoke([&] { ds = needs(source) ? decimate(source, coarse) : decimate(source, source.vertices.size()); },
-                         [&] { dt = needs(target) ? decimate(target, coarse) : decimate(target, target.vertices.size()); });
+    const auto lock = [&](const Mesh& m) { return m.vertices.size() > options.whole_non_manifold; };
+    tbb::parallel_invoke(
+        [&] { ds = needs(source) ? decimate(source, coarse, lock(source)) : decimate(source, source.vertices.size()); },
+        [&] { dt = needs(target) ? decimate(target, coarse, lock(target)) : decimate(target, target.vertices.size()); });
     const double decimating = seconds(clock);
     if (!ds.decimated && !dt.decimated) return matchResolution(source, target, options);
     MatchOptions o = options;

@@ -86,6 +86,7 @@ std::string optionsText(const MethodOptions& o) {
     number("orientation", m.orientation ? 1 : 0);
     number("orientation_weight", m.orientation_weight);
     number("vertices_per_sample", m.vertices_per_sample);
+    number("whole_non_manifold", double(m.whole_non_manifold));
     number("full_resolution_dense", m.full_resolution_dense ? 1 : 0);
     // dense map
     number("dense_anchors", o.dense.anchors);

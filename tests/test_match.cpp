@@ -129,3 +129,30 @@ TEST_CASE("several components: the largest are matched, the rest follow their ne
                 CHECK((body.vertices[std::size_t(m.dense[v])] - Eigen::Vector3d(0.8, 0, 1.0)).norm() < 0.8);
     }
 }
+
+TEST_CASE("a non-manifold mesh is matched whole up to whole_non_manifold vertices, decimated around its non-manifold edge above") {
+    const Mesh a = figure();
+    // The copy with a fin: a third face on one edge.
+    Mesh b = a;
+    const auto t = b.faces[0];
+    b.vertices.push_back((a.vertices[std::size_t(t[0])] + a.vertices[std::size_t(t[1])] + a.vertices[std::size_t(t[2])]) / 3.0);
+    b.faces.push_back({t[0], t[1], int(b.vertices.size()) - 1});
+    REQUIRE(analyzeTopology(b).nonmanifold_edges == 1);
+    MatchOptions o;
+    o.samples = 20; // coarse copies of 40 · 20 = 800 vertices
+    REQUIRE(a.vertices.size() > 2000);
+    const Match whole = matchMeshes(a, b, o);
+    CHECK(whole.coarse_source_vertices == 800);
+    CHECK(whole.coarse_target_vertices == b.vertices.size());
+    o.whole_non_manifold = 1000;
+    const Match m = matchMeshes(a, b, o);
+    CHECK(m.coarse_source_vertices == 800);
+    CHECK(m.coarse_target_vertices == 800);
+    // The map takes nearly every vertex to itself (or within a few edges), fin or not.
+    const GeodesicSolver g(b);
+    REQUIRE(m.dense.size() == a.vertices.size());
+    std::size_t near = 0;
+    for (std::size_t v = 0; v < a.vertices.size(); ++v) near += g.distance(m.dense[v], {int(v)}) < 0.05;
+    MESSAGE(near << " of " << a.vertices.size() << " vertices within 0.05 of themselves");
+    CHECK(double(near) >= 0.95 * double(a.vertices.size()));
+}

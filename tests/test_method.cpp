@@ -385,6 +385,7 @@ TEST_CASE("the options' canonical text: every option named once, any change of o
         [](MethodOptions& o) { o.match.orientation = false; },
         [](MethodOptions& o) { o.match.orientation_weight = 0.1; },
         [](MethodOptions& o) { o.match.vertices_per_sample = 20; },
+        [](MethodOptions& o) { o.match.whole_non_manifold = 1000; },
         [](MethodOptions& o) { o.dense.anchors = 8; },
         [](MethodOptions& o) { o.dense.refinements = 0; },
         [](MethodOptions& o) { o.refine.method = RefineMethod::None; },

@@ -45,6 +45,10 @@ struct MatchOptions {
     double orientation_weight = 0.03; ///< weight of turned neighbour triangles in the EM's cost
     int dense_anchors = defaults::dense_anchors; ///< matched samples each dense correspondence is fitted to
     int vertices_per_sample = 40;    ///< finer meshes (2.5×) are matched decimated to this; 0: never
+    /// A mesh with non-manifold edges or vertices is matched whole up to this many vertices (as
+    /// the published runs did: TOPKIDS' kid00 has one such edge); a finer one is decimated with
+    /// those vertices kept, or its distances and dense fit would run at full resolution.
+    std::size_t whole_non_manifold = 25000;
     /// false: a decimated match skips the full-resolution dense fit, and each vertex takes the
     /// image of the coarse vertex it was merged into (enough when only the samples are used).
     bool full_resolution_dense = true;
