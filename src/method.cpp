@@ -58,13 +58,14 @@ std::string optionsText(const MethodOptions& o) {
     const auto word = [&](const char* name, const std::string& value) {
         text += (text.empty() ? "" : " ") + std::string(name) + "=" + value;
     };
-    const auto number = [&](const char* name, double x) {
+    const auto exact = [](double x) {
         // The shortest of %.15g and %.17g that reads back as x: exact, and 0.1 stays "0.1".
         char buf[40];
         std::snprintf(buf, sizeof buf, "%.15g", x);
         if (std::strtod(buf, nullptr) != x) std::snprintf(buf, sizeof buf, "%.17g", x);
-        word(name, buf);
+        return std::string(buf);
     };
+    const auto number = [&](const char* name, double x) { word(name, exact(x)); };
     word("side", sideModeName(o.side));
     // fields
     number("voxels", double(o.fields.voxels));
@@ -113,7 +114,12 @@ std::string optionsText(const MethodOptions& o) {
         number("family_starts", f.family_starts ? 1 : 0);
         number("landmark_anchors", f.landmarks ? 1 : 0);
         number("both_directions", f.both_directions ? 1 : 0);
-        if (f.both_directions) number("reverse_anchors", f.reverse_anchors);
+        if (f.both_directions) {
+            number("reverse_anchors", f.reverse_anchors);
+            std::string fades;
+            for (double x : f.reverse_fades) fades += (fades.empty() ? "" : ",") + exact(x);
+            word("reverse_fades", fades);
+        }
         std::string starts;
         for (const auto& n : f.only_starts) starts += (starts.empty() ? "" : ",") + n;
         if (!starts.empty()) {

@@ -745,12 +745,16 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     // The other direction: the target aligned to the source, seeded by the winner's map (its
     // anchors at spread source vertices; one start, so no new global choice). The deformation
     // is regularised on the shape it moves, and parts glued in that shape hold it back, so the
-    // shape deformed matters: the closer fit of the two directions gives the map.
+    // shape deformed matters: the closer fit of the two directions gives the map. These
+    // anchors come from a refined map, so besides fading like the seed's they may hold to
+    // the end: one alignment per entry of reverse_fades, the closest fit kept (ties: the first).
     Alignment back;
     bool reversed = false;
     if (options.both_directions && !options.landmarks) {
-        back.name = "reverse";
-        back.seed = 0;
+        const std::vector<double> fades = options.reverse_fades.empty() ? std::vector<double>{options.anchor_fade} : options.reverse_fades;
+        Alignment first;
+        first.name = "reverse";
+        first.seed = 0;
         std::vector<std::vector<std::pair<int, int>>> seedOfBack(1);
         std::vector<Eigen::Vector3d> p, q;
         for (int v : spreadVertices(S, std::size_t(std::max(3, options.reverse_anchors)))) {
@@ -758,9 +762,23 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
             p.push_back(T.X.row(a.forward[std::size_t(v)]).transpose());
             q.push_back(S.X.row(v).transpose());
         }
-        anchorPose(p, q, back.R, back.t);
+        anchorPose(p, q, first.R, first.t);
         const TargetSide sourceTargets(S, shellSchedule(options, Aligner::maxShell(T, S)), options);
-        align(T, S, seedOfBack, back, options, sourceTargets, true);
+        std::vector<Alignment> backs(fades.size(), first);
+        // Side by side when there are several (each on its own: the result does not depend on
+        // the thread count); one alone fits C and τ side by side instead.
+        tbb::parallel_for(std::size_t(0), backs.size(), [&](std::size_t f) {
+            RefineOptions o = options;
+            o.anchor_fade = fades[f];
+            align(T, S, seedOfBack, backs[f], o, sourceTargets, backs.size() == 1);
+        });
+        std::size_t kept = 0;
+        for (std::size_t f = 0; f < backs.size(); ++f) {
+            out.reverse_energies.push_back(backs[f].energy);
+            if (backs[f].energy < backs[kept].energy - 1e-6) kept = f;
+        }
+        back = std::move(backs[kept]);
+        out.reverse_fade = fades[kept];
         out.reverse_energy = back.energy;
         out.reverse_bending = back.bending;
         reversed = back.energy < a.energy;

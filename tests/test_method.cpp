@@ -395,6 +395,8 @@ TEST_CASE("the options' canonical text: every option named once, any change of o
         [](MethodOptions& o) { o.refine.only_starts = {"seed"}; },
         [](MethodOptions& o) { o.refine.both_directions = false; },
         [](MethodOptions& o) { o.refine.reverse_anchors = 100; },
+        [](MethodOptions& o) { o.refine.reverse_fades = {1.0}; },
+        [](MethodOptions& o) { o.refine.reverse_fades = {0.0, 1.0}; },
         [](MethodOptions& o) { o.landmarks = {{0, 1}, {2, 3}, {4, 5}}; },
     };
     std::set<std::string> seen{text};

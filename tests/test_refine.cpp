@@ -14,6 +14,7 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 
 using namespace topomatch;
@@ -188,6 +189,31 @@ TEST_CASE("an arm raised by a right angle: the as-rigid-as-possible deformation 
     CHECK(arap < smooth);
 }
 
+TEST_CASE("the other direction: one alignment per anchor fade, the closest fit kept, each as it is alone" * doctest::test_suite("slow")) {
+    const Mesh figure = readMesh(kData + "/figure_free.off");
+    const Mesh copy = reposed(figure, M_PI / 2);
+    const auto anchors = noisyAnchors(figure.vertices.size());
+    RefineOptions o;
+    o.seedless_starts = false;
+    const Refinement both = refineMap(figure, copy, anchors, o);
+    REQUIRE(both.reverse_energies.size() == 2); // fading as the seed's (1) and held to the end (0)
+    const double least = std::min(both.reverse_energies[0], both.reverse_energies[1]);
+    MESSAGE("reverse energies " << both.reverse_energies[0] << " (fading), " << both.reverse_energies[1] << " (held); kept "
+                                << both.reverse_fade << ", direction " << both.direction);
+    // Measured: 0.0203 fading, 0.0178 held (kept; the reverse gives the map).
+    CHECK(both.reverse_energy == least);
+    CHECK(both.reverse_fade == (both.reverse_energies[1] < both.reverse_energies[0] - 1e-6 ? 0.0 : 1.0));
+    CHECK(both.reverse_energies[0] != both.reverse_energies[1]); // the fade changes the alignment
+    // Each alignment, run side by side with the other, is the one it would be alone.
+    for (int f = 0; f < 2; ++f) {
+        RefineOptions one = o;
+        one.reverse_fades = {f == 0 ? 1.0 : 0.0};
+        const Refinement alone = refineMap(figure, copy, anchors, one);
+        REQUIRE(alone.reverse_energies.size() == 1);
+        CHECK(alone.reverse_energy == both.reverse_energies[std::size_t(f)]);
+    }
+}
+
 TEST_CASE("open meshes with several components and unequal vertex counts" * doctest::test_suite("slow")) {
     const Mesh figure = readMesh(kData + "/figure_free.off");
     Mesh open = figure;
@@ -285,6 +311,8 @@ TEST_CASE("the method with the refinement keeps the glued figure's parts and non
     // finalists winning the forward direction.)
     CHECK(refined.refinement.direction == "reverse");
     CHECK(refined.refinement.reverse_energy == refined.refinement.energy);
+    REQUIRE(refined.refinement.reverse_energies.size() == 2);
+    CHECK(refined.refinement.reverse_energy == std::min(refined.refinement.reverse_energies[0], refined.refinement.reverse_energies[1]));
     CHECK(refined.refinement.reverse_bending > 0.0); // the free figure moved its arms
     CHECK(after > 0.95);
     // One direction only: the source's alignment gives the map (measured 0.926; 0.894 before

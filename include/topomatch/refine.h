@@ -31,7 +31,8 @@
 // (a symmetric shape fits equally under each symmetry), won by the start listed first, the
 // seed. Then the other direction: the target is aligned to the source in the same way (ARAP),
 // seeded by the winner's map at `reverse_anchors` source vertices spread by farthest points
-// (one start, so the global choice stands). The deformation is regularised on the shape it
+// (one start, so the global choice stands), once with those anchors fading like the seed's and
+// once with them held to the end (`reverse_fades`), the closer fit kept. The deformation is regularised on the shape it
 // moves, and parts glued in that shape hold it back, so which shape moves matters: the closer
 // fit of the two directions gives the map (TOPKIDS kidNN → kid00: deforming the clean kid00
 // onto the glued kid fits closer and maps better on 12 of 15). No ground truth is used.
@@ -91,6 +92,11 @@ struct RefineOptions {
     /// the map (false: the source is deformed, as before 2026-12-21).
     bool both_directions = true;
     int reverse_anchors = 200;
+    /// The other direction is aligned once per entry, its anchors' weight falling as
+    /// (first_shell / k)^fade, and the closest fit of these is the reverse's (ties: the first).
+    /// Its anchors come from a refined dense map, not the seed's sparse one, so that they may
+    /// hold to the end (0) as well as fade like the seed's (1).
+    std::vector<double> reverse_fades{1.0, 0.0};
     std::vector<std::string> only_starts; ///< try only the starts of these names (experiments); empty: all
     const std::atomic<bool>* cancel = nullptr; ///< set: throw Cancelled at the next shell (io.h)
 };
@@ -115,6 +121,8 @@ struct Refinement {
     std::string direction = "forward";       ///< "forward" (the source deformed) or "reverse" (the target)
     double reverse_energy = -1.0;            ///< the target aligned to the source (−1: not aligned so)
     double reverse_bending = -1.0;           ///< and its √(μ τᵀΛτ) on the target's copy
+    double reverse_fade = -1.0;              ///< the anchor fade of the reverse kept (RefineOptions::reverse_fades)
+    std::vector<double> reverse_energies;    ///< the final energy of each reverse_fades entry, in order
     std::size_t source_vertices = 0, target_vertices = 0; ///< of the meshes aligned (decimated)
     double seconds = 0.0;
     std::vector<std::pair<std::string, double>> stage_seconds; ///< its parts, in order

@@ -121,6 +121,8 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
                        {"direction", f.direction},
                        {"reverse_energy", f.reverse_energy < 0 ? Json(nullptr) : Json(f.reverse_energy)},
                        {"reverse_bending", f.reverse_bending < 0 ? Json(nullptr) : Json(f.reverse_bending)},
+                       {"reverse_fade", f.reverse_fade < 0 ? Json(nullptr) : Json(f.reverse_fade)},
+                       {"reverse_energies", f.reverse_energies},
                        {"hypotheses", hypotheses},
                        {"shells", f.shells},
                        {"energy", f.energy},
