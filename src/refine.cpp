@@ -146,18 +146,49 @@ struct Points {
     double kdtree_get_pt(std::size_t i, std::size_t d) const { return (*m)(Eigen::Index(i), Eigen::Index(d)); }
     template <class B> bool kdtree_get_bbox(B&) const { return false; }
 };
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Points>, Points, -1, std::size_t>;
+/// A k-d tree over rows of D columns (D = −1: any number). A fixed D lets the compiler unroll
+/// the distance loop and keeps the search's per-query distances off the heap: the same sums in
+/// the same order, so the same nearest rows and distances to the bit.
+class RowSearch {
+public:
+    virtual ~RowSearch() = default;
+    virtual std::size_t knn(const double* query, std::size_t k, std::size_t* index, double* squaredDistance) const = 0;
+};
+
+template <int D> class FixedRowSearch final : public RowSearch {
+public:
+    explicit FixedRowSearch(const Points& points)
+        : points_(points),
+          // Leaves of 20: in 16 dimensions about 10% faster to build and search than of 12,
+          // and the same nearest rows (an exact search either way).
+          tree_(int(points.m->cols()), points_, nanoflann::KDTreeSingleIndexAdaptorParams(20)) {
+        tree_.buildIndex();
+    }
+    std::size_t knn(const double* query, std::size_t k, std::size_t* index, double* squaredDistance) const override {
+        return tree_.knnSearch(query, k, index, squaredDistance);
+    }
+
+private:
+    Points points_;
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Points>, Points, D, std::size_t> tree_;
+};
 
 /// A k-d tree over the rows of a matrix, which it keeps (neither copied nor moved: the tree
 /// points into it).
 class RowTree {
 public:
-    explicit RowTree(RowMatrix rows)
-        : rows_(std::move(rows)), adaptor_{&rows_},
-          // Leaves of 20: in 16 dimensions about 10% faster to build and search than of 12,
-          // and the same nearest rows (an exact search either way).
-          tree_(int(rows_.cols()), adaptor_, nanoflann::KDTreeSingleIndexAdaptorParams(20)) {
-        tree_.buildIndex();
+    explicit RowTree(RowMatrix rows) : rows_(std::move(rows)) {
+        const Points points{&rows_};
+        // The widths the rounds use at the defaults: [position, normal] and with 10, 5, 7 or 8
+        // spectral coordinates.
+        switch (rows_.cols()) {
+        case 6: search_ = std::make_unique<FixedRowSearch<6>>(points); break;
+        case 11: search_ = std::make_unique<FixedRowSearch<11>>(points); break;
+        case 13: search_ = std::make_unique<FixedRowSearch<13>>(points); break;
+        case 14: search_ = std::make_unique<FixedRowSearch<14>>(points); break;
+        case 16: search_ = std::make_unique<FixedRowSearch<16>>(points); break;
+        default: search_ = std::make_unique<FixedRowSearch<-1>>(points); break;
+        }
     }
     RowTree(const RowTree&) = delete;
     RowTree& operator=(const RowTree&) = delete;
@@ -166,7 +197,7 @@ public:
 
     /// The k nearest rows to `query` (k ≤ rows), nearest first; returns how many were found.
     std::size_t nearest(const double* query, std::size_t k, std::size_t* index, double* squaredDistance) const {
-        return tree_.knnSearch(query, k, index, squaredDistance);
+        return search_->knn(query, k, index, squaredDistance);
     }
 
     /// For each row of `queries`, the nearest row and the distance to it.
@@ -177,7 +208,7 @@ public:
             for (Eigen::Index q = r.begin(); q < r.end(); ++q) {
                 std::size_t at = 0;
                 double d2 = 0.0;
-                tree_.knnSearch(queries.row(q).data(), 1, &at, &d2);
+                search_->knn(queries.row(q).data(), 1, &at, &d2);
                 index[std::size_t(q)] = int(at);
                 distance[std::size_t(q)] = std::sqrt(std::max(d2, 0.0));
             }
@@ -186,8 +217,7 @@ public:
 
 private:
     RowMatrix rows_;
-    Points adaptor_;
-    Tree tree_;
+    std::unique_ptr<const RowSearch> search_;
 };
 
 /// The target's half of a round at shell k, the same for every start: the target's positions
