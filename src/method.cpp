@@ -102,6 +102,7 @@ std::string optionsText(const MethodOptions& o) {
         number("shell_iterations", f.iterations);
         number("refine_vertices", double(f.max_vertices));
         number("hypothesis_vertices", double(f.hypothesis_vertices));
+        number("hypothesis_shell", f.hypothesis_shell);
         number("finalists", f.finalists);
         number("normal_weight", f.normal_weight);
         number("spectral_weight", f.spectral_weight);

@@ -723,9 +723,14 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     // The starts are independent: aligned side by side (each on its own, so the result does not
     // depend on the thread count), listed in their order.
     // The target's rows do not depend on the start: made once per pair of copies.
-    const TargetSide coarseTargets(Tc, shellSchedule(options, Aligner::maxShell(Sc, Tc)), options);
+    // The starts stop at hypothesis_shell: their SVDs cost k³ whatever the copy's size, and
+    // the last shells' were most of this stage.
+    RefineOptions upToHypothesis = options;
+    if (options.hypothesis_shell > 0) upToHypothesis.last_shell = std::min(options.last_shell, options.hypothesis_shell);
+    const TargetSide coarseTargets(Tc, shellSchedule(upToHypothesis, Aligner::maxShell(Sc, Tc)), options);
     tbb::parallel_for(std::size_t(0), starts.size(),
                       [&](std::size_t k) { align(Sc, Tc, workCoarse, starts[k], options, coarseTargets); });
+    out.hypothesis_shells = coarseTargets.shells();
     for (const auto& a : starts) {
         out.hypotheses.push_back({a.name, a.energy, -1.0, false});
         out.hypotheses.back().bending = a.bending;

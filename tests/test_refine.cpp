@@ -81,6 +81,10 @@ TEST_CASE("a re-posed figure: a seed with 40% wrong anchors is refined to the tr
     CHECK(r.hypotheses.size() == 5); // the seed and four principal-axis starts
     CHECK(r.shells.front() == 6);
     CHECK(r.shells.back() == 200);
+    // The starts stop at hypothesis_shell, the finalists run every shell.
+    CHECK(r.hypothesis_shells.front() == 6);
+    CHECK(r.hypothesis_shells.back() == 100);
+    CHECK(std::equal(r.hypothesis_shells.begin(), r.hypothesis_shells.end() - 1, r.shells.begin()));
     // Measured: seed 0.144, refined 0.006 (the seed's start won on the fine copies' energy;
     // "axes --+", 0.007, when energy plus bending chose; 0.011 before ARAP).
     CHECK(seed > 0.1);

@@ -20,13 +20,14 @@
 // Seed and starts: the seed's matched anchors give a robust rigid pose (least median of
 // squares over local anchor sets, then reweighted Procrustes) and act as soft constraints
 // with robust weights that fade out as k grows. A globally wrong seed cannot be refined into
-// a right map, so several starts are aligned through every shell on small copies of the
+// a right map, so several starts are aligned through the shells on small copies of the
 // meshes — the seed's, each alternative sparse map's (the method passes the EM's other
 // families: a body's front and back swapped is a near-isometry that the seed's EM cannot
 // tell apart, an extrinsic fit can), each with its own anchors, and the four proper
-// rotations that align the principal axes (starts that need no seed). The `finalists` of
-// least final product-space energy plus the displacement's Dirichlet energy (as a length),
-// and the seed's start always, are aligned again on the finer copies. Of those alignments the
+// rotations that align the principal axes (starts that need no seed), up to the shell of
+// k = `hypothesis_shell`. The `finalists` of least final product-space energy plus the
+// displacement's Dirichlet energy (as a length), and the seed's start always, are aligned
+// again on the finer copies through every shell. Of those alignments the
 // one of lowest energy, the closest fit, wins; energies within 1e-6 are ties
 // (a symmetric shape fits equally under each symmetry), won by the start listed first, the
 // seed. Then the other direction: the target is aligned to the source in the same way (ARAP),
@@ -71,6 +72,9 @@ struct RefineOptions {
     int iterations = 2;             ///< correspondence/fit rounds per shell
     std::size_t max_vertices = 4000; ///< finer meshes are aligned decimated to this
     std::size_t hypothesis_vertices = 1000; ///< the starts compete on copies decimated to this
+    /// and through the shells up to this k (0: up to last_shell); the finalists then run the
+    /// whole schedule on the finer copies.
+    int hypothesis_shell = 100;
     int finalists = 2;              ///< starts of least coarse energy aligned on the finer copies (and the seed's, always)
     double normal_weight = 0.1;     ///< of the unit normals against positions (unit area)
     double spectral_weight = 0.03;  ///< of the spectral coordinates (M-orthonormal on unit area)
@@ -116,6 +120,7 @@ struct Refinement {
     std::vector<int> dense;                  ///< dense[v]: target vertex of source vertex v
     std::vector<RefineHypothesis> hypotheses; ///< in the order tried
     std::vector<int> shells;                 ///< the k of each shell, in order
+    std::vector<int> hypothesis_shells;      ///< those the starts ran on the small copies
     double energy = 0.0;                     ///< of the winner at the finest shell (of the direction kept)
     std::string deformation;                 ///< the regulariser: "arap" or "dirichlet" (RefineOptions::arap)
     std::string direction = "forward";       ///< "forward" (the source deformed) or "reverse" (the target)

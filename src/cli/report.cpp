@@ -125,6 +125,7 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
                        {"reverse_energies", f.reverse_energies},
                        {"hypotheses", hypotheses},
                        {"shells", f.shells},
+                       {"hypothesis_shells", f.hypothesis_shells},
                        {"energy", f.energy},
                        {"aligned_vertices", {{"source", f.source_vertices}, {"target", f.target_vertices}}},
                        {"seconds", f.seconds},
