@@ -99,7 +99,7 @@ struct RefineOptions {
     /// The other direction is aligned once per entry, its anchors' weight falling as
     /// (first_shell / k)^fade, and the closest fit of these is the reverse's (ties: the first).
     /// Its anchors come from a refined dense map, not the seed's sparse one, so that they may
-    /// hold to the end (0) as well as fade like the seed's (1).
+    /// hold to the end (0) as well as fade like the seed's (1). Empty: once, with anchor_fade.
     std::vector<double> reverse_fades{1.0, 0.0};
     std::vector<std::string> only_starts; ///< try only the starts of these names (experiments); empty: all
     const std::atomic<bool>* cancel = nullptr; ///< set: throw Cancelled at the next shell (io.h)
