@@ -72,8 +72,8 @@ struct RefineOptions {
     int iterations = 2;             ///< correspondence/fit rounds per shell
     std::size_t max_vertices = 4000; ///< finer meshes are aligned decimated to this
     std::size_t hypothesis_vertices = 1000; ///< the starts compete on copies decimated to this
-    /// and through the shells up to this k (0: up to last_shell); the finalists then run the
-    /// whole schedule on the finer copies.
+    /// and through the shells up to this k (0 or less: up to last_shell); the finalists then
+    /// run the whole schedule on the finer copies.
     int hypothesis_shell = 100;
     int finalists = 2;              ///< starts of least coarse energy aligned on the finer copies (and the seed's, always)
     double normal_weight = 0.1;     ///< of the unit normals against positions (unit area)
