@@ -725,9 +725,10 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     // The target's rows do not depend on the start: made once per pair of copies.
     // The starts stop at hypothesis_shell: their SVDs cost k³ whatever the copy's size, and
     // the last shells' were most of this stage.
-    RefineOptions upToHypothesis = options;
-    if (options.hypothesis_shell > 0) upToHypothesis.last_shell = std::min(options.last_shell, options.hypothesis_shell);
-    const TargetSide coarseTargets(Tc, shellSchedule(upToHypothesis, Aligner::maxShell(Sc, Tc)), options);
+    const int coarseShells = Aligner::maxShell(Sc, Tc);
+    const TargetSide coarseTargets(
+        Tc, shellSchedule(options, options.hypothesis_shell > 0 ? std::min(coarseShells, options.hypothesis_shell) : coarseShells),
+        options);
     tbb::parallel_for(std::size_t(0), starts.size(),
                       [&](std::size_t k) { align(Sc, Tc, workCoarse, starts[k], options, coarseTargets); });
     out.hypothesis_shells = coarseTargets.shells();

@@ -33,10 +33,11 @@
 // seed. Then the other direction: the target is aligned to the source in the same way (ARAP),
 // seeded by the winner's map at `reverse_anchors` source vertices spread by farthest points
 // (one start, so the global choice stands), once with those anchors fading like the seed's and
-// once with them held to the end (`reverse_fades`), the closer fit kept. The deformation is regularised on the shape it
-// moves, and parts glued in that shape hold it back, so which shape moves matters: the closer
-// fit of the two directions gives the map (TOPKIDS kidNN → kid00: deforming the clean kid00
-// onto the glued kid fits closer and maps better on 12 of 15). No ground truth is used.
+// once with them held to the end (`reverse_fades`), the closer fit kept. The deformation is
+// regularised on the shape it moves, and parts glued in that shape hold it back, so which
+// shape moves matters: the closer fit of the two directions gives the map (TOPKIDS kidNN →
+// kid00: deforming the clean kid00 onto the glued kid fits closer and maps better on 12 of
+// 15). No ground truth is used.
 // A user's landmarks (RefineOptions::landmarks) are trusted instead: their pose is the only
 // start, and they constrain every shell.
 // The result is carried to every input vertex (each decimated-away vertex of the shape that
