@@ -7,14 +7,18 @@
 # --held-out instead: a second list, fixed on 2026-12-24 before any result of it was seen, of
 # pairs that no choice was made on: 40 FAUST_r pairs (each i to i+3 and to i+5, mod 20) and the
 # within-class TOSCA_r pairs two apart in numeric order, both directions.
-#   tools/wide_eval.sh DATA_DIR OUT_DIR [--held-out] [-j N] [batch options...]
+# --watertight instead: the SHREC'07 Watertight humans 1-20, each i to i+1 and i+1 to i (38
+# pairs, fixed on 2026-12-24 before any result of it was seen), scored at their 36 landmarks
+# (the Princeton error there, the mirror from 1.sym.info).
+#   tools/wide_eval.sh DATA_DIR OUT_DIR [--held-out|--watertight] [-j N] [batch options...]
 set -euo pipefail
-data=$(readlink -f "${1:?usage: wide_eval.sh DATA_DIR OUT_DIR [--held-out] [-j N] [options]}")
-out=${2:?usage: wide_eval.sh DATA_DIR OUT_DIR [--held-out] [-j N] [options]}
+data=$(readlink -f "${1:?usage: wide_eval.sh DATA_DIR OUT_DIR [--held-out|--watertight] [-j N] [options]}")
+out=${2:?usage: wide_eval.sh DATA_DIR OUT_DIR [--held-out|--watertight] [-j N] [options]}
 shift 2
 # FAUST_r steps i -> i+d (mod 20), and how far apart in numeric order the TOSCA_r pairs are.
-steps="1 10" gap=1
+steps="1 10" gap=1 list=wide
 if [[ ${1:-} == --held-out ]]; then steps="3 5" gap=2; shift; fi
+if [[ ${1:-} == --watertight ]]; then list=watertight; shift; fi
 jobs=2
 if [[ ${1:-} == -j ]]; then jobs=${2:?-j needs a number}; shift 2; fi
 here=$(cd "$(dirname "$0")" && pwd)
@@ -22,25 +26,37 @@ bin=${TOPOMATCH:-$here/../build/topomatch}
 mkdir -p "$out"
 out=$(readlink -f "$out")
 pairs="$out/pairs.tsv"
-f="$data/faust-r-dev" t="$data/tosca-r-dev"
-{
-  echo "# SOURCE TARGET NAME TRUTH"
-  for i in $(seq 0 19); do
-    for d in $steps; do
-      a=$(printf 'tr_reg_%03d' "$i") b=$(printf 'tr_reg_%03d' $(( (i + d) % 20 )))
-      echo "$f/$a.off $f/$b.off $a-$b vts:$f/corres/$a.vts,$f/corres/$b.vts"
+f="$data/faust-r-dev" t="$data/tosca-r-dev" w="$data/watertight"
+if [[ $list == watertight ]]; then
+  {
+    echo "# SOURCE TARGET NAME TRUTH"
+    for i in $(seq 1 19); do
+      for p in "$i $(( i + 1 ))" "$(( i + 1 )) $i"; do
+        read -r a b <<< "$p"
+        echo "$w/meshes/$a.off $w/meshes/$b.off wt$a-wt$b vts:$w/landmarks/$a.vts,$w/landmarks/$b.vts,$w/landmarks/1.sym.info"
+      done
     done
-  done
-  for class in cat centaur horse; do
-    shapes=$(ls "$t" | sed -n "s/^\($class[0-9]*\)\.off$/\1/p" | sort -V)
-    read -ra all <<< "$(echo $shapes)"
-    for ((i = 0; i + gap < ${#all[@]}; i++)); do
-      prev=${all[i]} s=${all[i + gap]}
-      echo "$t/$prev.off $t/$s.off $prev-$s vts:$t/corres/$prev.vts,$t/corres/$s.vts"
-      echo "$t/$s.off $t/$prev.off $s-$prev vts:$t/corres/$s.vts,$t/corres/$prev.vts"
+  } > "$pairs"
+else
+  {
+    echo "# SOURCE TARGET NAME TRUTH"
+    for i in $(seq 0 19); do
+      for d in $steps; do
+        a=$(printf 'tr_reg_%03d' "$i") b=$(printf 'tr_reg_%03d' $(( (i + d) % 20 )))
+        echo "$f/$a.off $f/$b.off $a-$b vts:$f/corres/$a.vts,$f/corres/$b.vts"
+      done
     done
-  done
-} > "$pairs"
+    for class in cat centaur horse; do
+      shapes=$(ls "$t" | sed -n "s/^\($class[0-9]*\)\.off$/\1/p" | sort -V)
+      read -ra all <<< "$(echo $shapes)"
+      for ((i = 0; i + gap < ${#all[@]}; i++)); do
+        prev=${all[i]} s=${all[i + gap]}
+        echo "$t/$prev.off $t/$s.off $prev-$s vts:$t/corres/$prev.vts,$t/corres/$s.vts"
+        echo "$t/$s.off $t/$prev.off $s-$prev vts:$t/corres/$s.vts,$t/corres/$prev.vts"
+      done
+    done
+  } > "$pairs"
+fi
 "$bin" batch "$pairs" --out-dir "$out" --cache "$out/cache" -j "$jobs" -q "$@" || true
 python3 - "$out/summary.tsv" <<'PY'
 import csv, sys
