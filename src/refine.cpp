@@ -827,68 +827,84 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         out.hypotheses[order[f]].fine_energy = finalists[f].energy;
         out.hypotheses[order[f]].fine_bending = finalists[f].bending;
     }
-    // The closest fit wins. Energies within a millionth of the unit-area shapes' size are float
-    // noise (a shape and its copy fit to 1e-6 or less under each of its symmetries): such ties
-    // go to the start listed first (the seed before the others).
-    double least = std::numeric_limits<double>::infinity();
-    for (const auto& a : finalists) least = std::min(least, a.energy);
-    std::size_t chosen = finalists.size();
-    for (std::size_t at = 0; at < finalists.size(); ++at)
-        if (finalists[at].energy <= least + 1e-6 && (chosen == finalists.size() || order[at] < order[chosen])) chosen = at;
-    const std::size_t win = order[chosen];
     out.deformation = options.arap ? "arap" : "dirichlet";
-    out.shells = schedules[chosen];
-    Alignment a = std::move(finalists[chosen]);
-    out.hypotheses[win].won = true;
-    out.energy = a.energy;
     stage("finalists");
 
-    // The other direction: the target aligned to the source, seeded by the winner's map (its
-    // anchors at spread source vertices; one start, so no new global choice). The deformation
-    // is regularised on the shape it moves, and parts glued in that shape hold it back, so the
-    // shape deformed matters: the closer fit of the two directions gives the map. These
-    // anchors come from a refined map, so besides fading like the seed's they may hold to
-    // the end: one alignment per entry of reverse_fades, the closest fit kept (ties: the first).
+    // The other direction, for every finalist: the target aligned to the source, seeded by that
+    // finalist's map (its anchors at spread source vertices; one start each, so no new global
+    // choice). The deformation is regularised on the shape it moves, and parts glued in that
+    // shape hold it back, so the shape deformed matters. These anchors come from a refined map,
+    // so besides fading like the seed's they may hold to the end: one alignment per entry of
+    // reverse_fades, the closest fit kept (ties: the first).
+    const std::vector<double> fades = options.landmarks              ? std::vector<double>{0.0}
+                                      : options.reverse_fades.empty() ? std::vector<double>{options.anchor_fade}
+                                                                      : options.reverse_fades;
+    std::vector<std::vector<Alignment>> backs(finalists.size());
+    if (options.both_directions) {
+        // With landmarks each holds them (swapped) instead: one alignment, held to the end (fade 0).
+        std::vector<std::vector<std::vector<std::pair<int, int>>>> seedsOfBack(finalists.size());
+        const std::vector<int> spread = spreadVertices(S, std::size_t(std::max(3, options.reverse_anchors)));
+        for (std::size_t f = 0; f < finalists.size(); ++f) {
+            const Alignment& a = finalists[f];
+            Alignment first;
+            first.name = "reverse";
+            first.seed = 0;
+            seedsOfBack[f].resize(1);
+            std::vector<Eigen::Vector3d> p, q;
+            for (int v : spread) {
+                if (!options.landmarks) seedsOfBack[f][0].emplace_back(a.forward[std::size_t(v)], v);
+                p.push_back(T.X.row(a.forward[std::size_t(v)]).transpose());
+                q.push_back(S.X.row(v).transpose());
+            }
+            anchorPose(p, q, first.R, first.t); // the pose from the finalist's map either way
+            if (options.landmarks)
+                for (const auto& [i, j] : work[0]) seedsOfBack[f][0].emplace_back(j, i);
+            backs[f].assign(fades.size(), first);
+        }
+        const TargetSide sourceTargets(S, shellSchedule(options, Aligner::maxShell(T, S)), options);
+        // Side by side (each on its own: the result does not depend on the thread count); one
+        // alone fits C and τ side by side instead.
+        const std::size_t jobs = finalists.size() * fades.size();
+        tbb::parallel_for(std::size_t(0), jobs, [&](std::size_t job) {
+            const std::size_t f = job / fades.size(), e = job % fades.size();
+            RefineOptions o = options;
+            o.anchor_fade = fades[e];
+            align(T, S, seedsOfBack[f], backs[f][e], o, sourceTargets, jobs == 1);
+        });
+        stage("reverse");
+    }
+    // Each finalist's closer direction (forward on a tie), and of these the closest fit wins.
+    // Energies within a millionth of the unit-area shapes' size are float noise (a shape and its
+    // copy fit to 1e-6 or less under each of its symmetries): such ties go to the start listed
+    // first (the seed before the others).
+    std::vector<std::size_t> keptBack(finalists.size(), 0);
+    std::vector<double> best(finalists.size());
+    for (std::size_t f = 0; f < finalists.size(); ++f) {
+        best[f] = finalists[f].energy;
+        for (std::size_t e = 0; e < backs[f].size(); ++e)
+            if (backs[f][e].energy < backs[f][keptBack[f]].energy - 1e-6) keptBack[f] = e;
+        if (!backs[f].empty()) {
+            out.hypotheses[order[f]].reverse_energy = backs[f][keptBack[f]].energy;
+            best[f] = std::min(best[f], backs[f][keptBack[f]].energy);
+        }
+    }
+    const double least = *std::min_element(best.begin(), best.end());
+    std::size_t chosen = finalists.size();
+    for (std::size_t at = 0; at < finalists.size(); ++at)
+        if (best[at] <= least + 1e-6 && (chosen == finalists.size() || order[at] < order[chosen])) chosen = at;
+    out.hypotheses[order[chosen]].won = true;
+    out.shells = schedules[chosen];
+    Alignment a = std::move(finalists[chosen]);
+    out.energy = a.energy;
     Alignment back;
     bool reversed = false;
-    if (options.both_directions) {
-        // With landmarks it holds them (swapped) instead: one alignment, held to the end (fade 0).
-        const std::vector<double> fades = options.landmarks              ? std::vector<double>{0.0}
-                                          : options.reverse_fades.empty() ? std::vector<double>{options.anchor_fade}
-                                                                          : options.reverse_fades;
-        Alignment first;
-        first.name = "reverse";
-        first.seed = 0;
-        std::vector<std::vector<std::pair<int, int>>> seedOfBack(1);
-        std::vector<Eigen::Vector3d> p, q;
-        for (int v : spreadVertices(S, std::size_t(std::max(3, options.reverse_anchors)))) {
-            if (!options.landmarks) seedOfBack[0].emplace_back(a.forward[std::size_t(v)], v);
-            p.push_back(T.X.row(a.forward[std::size_t(v)]).transpose());
-            q.push_back(S.X.row(v).transpose());
-        }
-        anchorPose(p, q, first.R, first.t); // the pose from the winner's map either way
-        if (options.landmarks)
-            for (const auto& [i, j] : work[0]) seedOfBack[0].emplace_back(j, i);
-        const TargetSide sourceTargets(S, shellSchedule(options, Aligner::maxShell(T, S)), options);
-        std::vector<Alignment> backs(fades.size(), first);
-        // Side by side when there are several (each on its own: the result does not depend on
-        // the thread count); one alone fits C and τ side by side instead.
-        tbb::parallel_for(std::size_t(0), backs.size(), [&](std::size_t f) {
-            RefineOptions o = options;
-            o.anchor_fade = fades[f];
-            align(T, S, seedOfBack, backs[f], o, sourceTargets, backs.size() == 1);
-        });
-        std::size_t kept = 0;
-        for (std::size_t f = 0; f < backs.size(); ++f) {
-            out.reverse_energies.push_back(backs[f].energy);
-            if (backs[f].energy < backs[kept].energy - 1e-6) kept = f;
-        }
-        back = std::move(backs[kept]);
-        out.reverse_fade = fades[kept];
+    if (!backs[chosen].empty()) {
+        for (const auto& b : backs[chosen]) out.reverse_energies.push_back(b.energy);
+        back = std::move(backs[chosen][keptBack[chosen]]);
+        out.reverse_fade = fades[keptBack[chosen]];
         out.reverse_energy = back.energy;
         out.reverse_bending = back.bending;
         reversed = back.energy < a.energy;
-        stage("reverse");
     }
     out.direction = reversed ? "reverse" : "forward";
     if (reversed) out.energy = back.energy;

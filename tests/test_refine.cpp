@@ -16,6 +16,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <fstream>
 
 using namespace topomatch;
@@ -305,6 +306,39 @@ TEST_CASE("the other direction: one alignment per anchor fade, the closest fit k
         REQUIRE(alone.reverse_energies.size() == 1);
         CHECK(alone.reverse_energy == both.reverse_energies[std::size_t(f)]);
     }
+}
+
+TEST_CASE("every finalist is aligned the other way too, and the closest fit of any finalist either way wins" * doctest::test_suite("slow")) {
+    const Mesh figure = readMesh(kData + "/figure_free.off");
+    const Mesh copy = reposed(figure, M_PI / 2);
+    const auto anchors = noisyAnchors(figure.vertices.size());
+    const Refinement r = refineMap(figure, copy, anchors, RefineOptions{}); // the seedless starts too
+    std::size_t finalists = 0;
+    double least = std::numeric_limits<double>::infinity(), leastForward = least, won = -1.0, wonForward = -1.0;
+    for (const auto& h : r.hypotheses) {
+        if (h.fine_energy < 0.0) {
+            CHECK(h.reverse_energy == -1.0); // only the finalists are aligned the other way
+            continue;
+        }
+        ++finalists;
+        CHECK(h.reverse_energy > 0.0);
+        const double fit = std::min(h.fine_energy, h.reverse_energy);
+        MESSAGE(h.name << ": forward " << h.fine_energy << ", reverse " << h.reverse_energy << std::string(h.won ? " (won)" : ""));
+        leastForward = std::min(leastForward, h.fine_energy);
+        least = std::min(least, fit);
+        if (h.won) won = fit, wonForward = h.fine_energy;
+    }
+    // Measured: seed forward 0.0215, reverse 0.0178; axes +++ forward 0.0214, reverse 0.0192.
+    // The closest forward fit (axes +++, which won before 2026-12-24) loses to the seed's
+    // reverse; error 0.0083.
+    CHECK(finalists >= 2);
+    CHECK(won <= least + 1e-6);
+    CHECK(wonForward > leastForward); // the choice is not the forward one's
+    CHECK(r.energy == won);
+    CHECK(r.direction == (r.reverse_energy < wonForward ? "reverse" : "forward")); // the winner's closer direction
+    const double error = identityError(figure, copy, r.dense);
+    MESSAGE("error " << error << ", direction " << r.direction);
+    CHECK(error < 0.03);
 }
 
 TEST_CASE("open meshes with several components and unequal vertex counts" * doctest::test_suite("slow")) {

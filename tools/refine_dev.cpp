@@ -58,8 +58,9 @@ int main(int argc, char** argv) {
         }
         const topomatch::Refinement r = topomatch::refineMap(s, t, pairs, o, alternatives);
         for (const auto& h : r.hypotheses)
-            std::printf("  %-10s %.5f %.5f  bend %.5f %.5f%s\n", h.name.c_str(), h.energy, h.fine_energy, h.bending, h.fine_bending, h.won ? " *" : "");
-        std::printf("deformation %s\n", r.deformation.c_str());
+            std::printf("  %-10s %.5f %.5f  bend %.5f %.5f  reverse %.5f%s\n", h.name.c_str(), h.energy, h.fine_energy, h.bending,
+                        h.fine_bending, h.reverse_energy, h.won ? " *" : "");
+        std::printf("deformation %s, direction %s\n", r.deformation.c_str(), r.direction.c_str());
         std::printf("energy %.5f, %zu shells to k=%d, %zu/%zu vertices, %.2f s\n", r.energy, r.shells.size(),
                     r.shells.back(), r.source_vertices, r.target_vertices, r.seconds);
         for (const auto& [name, sec] : r.stage_seconds) std::printf("  %s %.2f s\n", name.c_str(), sec);

@@ -31,17 +31,19 @@
 // embedding φ_i/√λ_i; those pairs are its anchors, as a seed's), up to the shell of
 // k = `hypothesis_shell`. The `finalists` of least final product-space energy plus the
 // displacement's Dirichlet energy (as a length), and the seed's start always, are aligned
-// again on the finer copies through every shell. Of those alignments the
-// one of lowest energy, the closest fit, wins; energies within 1e-6 are ties
-// (a symmetric shape fits equally under each symmetry), won by the start listed first, the
-// seed. Then the other direction: the target is aligned to the source in the same way (ARAP),
-// seeded by the winner's map at `reverse_anchors` source vertices spread by farthest points
-// (one start, so the global choice stands), once with those anchors fading like the seed's and
-// once with them held to the end (`reverse_fades`), the closer fit kept. The deformation is
+// again on the finer copies through every shell. Then the other direction, for each
+// finalist: the target is aligned to the source in the same way (ARAP), seeded by that
+// finalist's map at `reverse_anchors` source vertices spread by farthest points (one start
+// each, so no new global choice), once with those anchors fading like the seed's and once
+// with them held to the end (`reverse_fades`), the closer fit kept. The deformation is
 // regularised on the shape it moves, and parts glued in that shape hold it back, so which
-// shape moves matters: the closer fit of the two directions gives the map (TOPKIDS kidNN →
-// kid00: deforming the clean kid00 onto the glued kid fits closer and maps better on 12 of
-// 15). No ground truth is used.
+// shape moves matters (TOPKIDS kidNN → kid00: deforming the clean kid00 onto the glued kid
+// fits closer and maps better on 12 of 15). Each finalist fits as closely as the closer of
+// its two directions, and the closest fit of all wins, in that direction; energies within
+// 1e-6 are ties (a symmetric shape fits equally under each symmetry), won by the start
+// listed first, the seed, and within a finalist by the forward direction. So the global
+// choice does not depend on which shape is called the source more than the starts do.
+// No ground truth is used.
 // A user's landmarks (RefineOptions::landmarks) are trusted instead: they constrain every
 // shell of every start (their own pose and the principal-axis poses; the closest fit wins)
 // and of the other direction.
@@ -107,9 +109,10 @@ struct RefineOptions {
     /// and, with seedless_starts, the principal-axis poses), their weight does not fade with
     /// k, and the other direction holds them too (one alignment, the landmarks its anchors).
     bool landmarks = false;
-    /// Align the other way too: the target to the source, seeded by the winner's map at
-    /// `reverse_anchors` spread source vertices; the closer fit of the two directions gives
-    /// the map (false: the source is deformed, as before 2026-12-21).
+    /// Align the other way too: the target to the source, once per finalist, seeded by its map
+    /// at `reverse_anchors` spread source vertices; the closest fit of any finalist in either
+    /// direction gives the map (false: the source is deformed, as before 2026-12-21; until
+    /// 2026-12-24 only the forward winner was aligned the other way).
     bool both_directions = true;
     int reverse_anchors = 200;
     /// The other direction is aligned once per entry, its anchors' weight falling as
@@ -130,6 +133,7 @@ struct RefineHypothesis {
     /// √(μ τᵀΛτ), the displacement's Dirichlet energy as a length, on each copy: the starts
     /// are ranked by energy + bending.
     double bending = 0.0, fine_bending = 0.0;
+    double reverse_energy = -1.0; ///< a finalist's other direction, the closest of reverse_fades (−1: not aligned so)
 };
 
 struct Refinement {

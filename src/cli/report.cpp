@@ -112,6 +112,7 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
                                   {"fine_energy", h.fine_energy < 0 ? Json(nullptr) : Json(h.fine_energy)},
                                   {"bending", h.bending},
                                   {"fine_bending", h.fine_energy < 0 ? Json(nullptr) : Json(h.fine_bending)},
+                                  {"reverse_energy", h.reverse_energy < 0 ? Json(nullptr) : Json(h.reverse_energy)},
                                   {"won", h.won}});
             if (h.won) start = h.name;
         }
