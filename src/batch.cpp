@@ -53,8 +53,10 @@ std::string stem(const std::string& p) { return fs::path(p).stem().string(); }
 /// other input files is not resumed.
 std::string fingerprint(const BatchPair& p, const MethodOptions& o, std::size_t evalVertices) {
     // Every option, by method.h's canonical text (v1 records left some out). v3: the fields of
-    // 2026-12-18 (see fieldOptionsText); v2 records were made from the fields before.
-    return "v3 " + optionsText(o) + " source=" + fileDigest(p.source) + " target=" + fileDigest(p.target) +
+    // 2026-12-18 (see fieldOptionsText); v2 records were made from the fields before. v4: the
+    // refinement's choice of 2026-12-24 (every finalist aligned both ways), which no option
+    // names; v3 records may hold maps chosen by the forward fit alone.
+    return "v4 " + optionsText(o) + " source=" + fileDigest(p.source) + " target=" + fileDigest(p.target) +
            " truth=" + p.truth + " eval_vertices=" + std::to_string(evalVertices);
 }
 

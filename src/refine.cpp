@@ -684,7 +684,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         throw InputError("refine: spectral_starts " + std::to_string(options.spectral_starts) +
                          " is more than 8 (2^m starts)");
     for (const auto& alt : alternatives) check(alt);
-    // The starts compete on small copies of the meshes, the winner is aligned on the finer ones.
+    // The starts compete on small copies of the meshes, the finalists are aligned on the finer ones.
     Refinement out;
     auto lap = Clock::now();
     const auto stage = [&](const char* name) {
@@ -812,8 +812,8 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     // that come as close on the small copies, and a shape's symmetries tie exactly.
     if (!starts.empty() && starts[0].seed == 0 && std::find(order.begin(), order.end(), 0) == order.end())
         order.push_back(0);
-    // The finalists on the finer copies; the one that fits the target closest (lowest
-    // product-space energy) wins. (Each was also aligned with the Dirichlet energy alone until
+    // The finalists on the finer copies, each then also the other way (below); the closest fit
+    // (lowest product-space energy) of any of them in either direction wins. (Each was also aligned with the Dirichlet energy alone until
     // 2026-12-21, for parts glued in the source that hold ARAP back; the other direction,
     // which deforms the target, does that now, and no map of the dev data changed without it.)
     std::vector<Alignment> finalists(order.size());
@@ -873,7 +873,8 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         });
         stage("reverse");
     }
-    // Each finalist's closer direction (forward on a tie), and of these the closest fit wins.
+    // Each finalist's closer direction (forward unless the reverse is strictly lower), and of
+    // these the closest fit wins.
     // Energies within a millionth of the unit-area shapes' size are float noise (a shape and its
     // copy fit to 1e-6 or less under each of its symmetries): such ties go to the start listed
     // first (the seed before the others).

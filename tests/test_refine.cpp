@@ -95,13 +95,14 @@ TEST_CASE("a re-posed figure: a seed with 40% wrong anchors is refined to the tr
     CHECK(r.hypothesis_shells.front() == 6);
     CHECK(r.hypothesis_shells.back() == 100);
     CHECK(std::equal(r.hypothesis_shells.begin(), r.hypothesis_shells.end() - 1, r.shells.begin()));
-    // Measured: seed 0.144, refined 0.006 (with the spectral starts, 2026-12-24, "axes --+"
-    // won on the fine copies' energy; 0.011 before ARAP).
+    // Measured: seed 0.144, refined 0.005: the seed's start wins by its reverse since every
+    // finalist is aligned both ways (2026-12-24; before, "axes --+" won on the forward
+    // energy, 0.006; 0.011 before ARAP).
     CHECK(seed > 0.1);
     CHECK(refined < 0.03);
 }
 
-TEST_CASE("a shape against its own copy: every vertex on itself, those with no area too" * doctest::test_suite("slow")) {
+TEST_CASE("a shape against its own copy: every vertex on itself and those with no area too" * doctest::test_suite("slow")) {
     // figure_free has 8 vertices all of whose faces have zero area (in coincident pairs): the
     // Laplacian says nothing of them, so their basis values come from their neighbours.
     const Mesh figure = readMesh(kData + "/figure_free.off");
@@ -149,7 +150,7 @@ TEST_CASE("a mirrored seed: the refinement finds the unmirrored map" * doctest::
     CHECK(refined < 0.03);
 }
 
-TEST_CASE("no seed, the spectral starts alone: one of the eight sign choices finds the re-posed figure" * doctest::test_suite("slow")) {
+TEST_CASE("no seed and the spectral starts alone: one of the eight sign choices finds the re-posed figure" * doctest::test_suite("slow")) {
     const Mesh figure = readMesh(kData + "/figure_free.off");
     const Mesh copy = reposed(figure);
     RefineOptions o;
@@ -257,8 +258,8 @@ TEST_CASE("a wrong seed and a right alternative (another EM family): the alterna
     const double seedOnly = identityError(figure, copy, refineMap(figure, copy, turned, o, {noisyAnchors(figure.vertices.size())}).dense);
     MESSAGE("turned seed alone " << seedOnly << "; with the alternative " << refined << " (fine energies "
                                  << r.hypotheses[0].fine_energy << ", " << r.hypotheses[1].fine_energy << ")");
-    // Measured: the turned seed alone 0.499, with the alternative 0.006 ("family 2" won, fine
-    // energy 0.0107 against the seed's 0.0257).
+    // Measured (2026-12-24): the turned seed alone 0.482, with the alternative 0.005 ("family 2"
+    // won, fine energy 0.0136 against the seed's 0.0294).
     CHECK(r.hypotheses[1].won);
     CHECK(seedOnly > 0.2);
     CHECK(refined < 0.03);
@@ -276,14 +277,14 @@ TEST_CASE("an arm raised by a right angle: the as-rigid-as-possible deformation 
     o.arap = false;
     const double smooth = identityError(figure, copy, refineMap(figure, copy, anchors, o).dense);
     MESSAGE("arm raised 90 degrees: " << both.deformation << " won, " << arap << "; Dirichlet energy alone " << smooth);
-    // Measured: ARAP won (fine energy below the Dirichlet alignment's), 0.017; the Dirichlet
-    // energy alone 0.023 (it bends the arm less).
+    // Measured (2026-12-24): ARAP won (fine energy below the Dirichlet alignment's), 0.011; the
+    // Dirichlet energy alone 0.022 (it bends the arm less).
     CHECK(both.deformation == "arap");
     CHECK(arap < 0.02);
     CHECK(arap < smooth);
 }
 
-TEST_CASE("the other direction: one alignment per anchor fade, the closest fit kept, each as it is alone" * doctest::test_suite("slow")) {
+TEST_CASE("the other direction: one alignment per anchor fade and the closest fit kept (each as it is alone)" * doctest::test_suite("slow")) {
     const Mesh figure = readMesh(kData + "/figure_free.off");
     const Mesh copy = reposed(figure, M_PI / 2);
     const auto anchors = noisyAnchors(figure.vertices.size());
@@ -308,7 +309,7 @@ TEST_CASE("the other direction: one alignment per anchor fade, the closest fit k
     }
 }
 
-TEST_CASE("every finalist is aligned the other way too, and the closest fit of any finalist either way wins" * doctest::test_suite("slow")) {
+TEST_CASE("every finalist is aligned the other way too and the closest fit of any finalist either way wins" * doctest::test_suite("slow")) {
     const Mesh figure = readMesh(kData + "/figure_free.off");
     const Mesh copy = reposed(figure, M_PI / 2);
     const auto anchors = noisyAnchors(figure.vertices.size());
@@ -333,8 +334,13 @@ TEST_CASE("every finalist is aligned the other way too, and the closest fit of a
     // reverse; error 0.0083.
     CHECK(finalists >= 2);
     CHECK(won <= least + 1e-6);
-    CHECK(wonForward > leastForward); // the choice is not the forward one's
+    CHECK(wonForward > leastForward + 1e-6); // the choice is not the forward one's
     CHECK(r.energy == won);
+    // The report's reverse is the winner's: the closest of its fades.
+    REQUIRE(!r.reverse_energies.empty());
+    CHECK(r.reverse_energy == *std::min_element(r.reverse_energies.begin(), r.reverse_energies.end()));
+    for (const auto& h : r.hypotheses)
+        if (h.won) CHECK(h.reverse_energy == r.reverse_energy);
     CHECK(r.direction == (r.reverse_energy < wonForward ? "reverse" : "forward")); // the winner's closer direction
     const double error = identityError(figure, copy, r.dense);
     MESSAGE("error " << error << ", direction " << r.direction);
@@ -431,7 +437,8 @@ TEST_CASE("the method with the refinement keeps the glued figure's parts and non
     const double swapped = testutil::partAgreement(glued, free, refined.dense, true, false, LeftForearm, true, LeftUpperArm);
     MESSAGE("parts: seed " << before << ", refined " << after << "; upper arms " << arms << " (other side " << swapped
                            << "), deformation " << refined.refinement.deformation);
-    // Measured: seed 0.744, refined 0.979; upper arms 0.971, none on the other side. The free
+    // Measured: seed 0.744, refined 0.976 (0.979 before every finalist was aligned both ways,
+    // 2026-12-24); upper arms 0.971, none on the other side. The free
     // figure aligned to the glued one fits closer than the other way, with no glue to hold its
     // arms, and gives the map. (Until figure_free's 8 vertices with no area were left out of
     // its eigenproblem, 2026-12-21: 0.973 and 0.921, with a Dirichlet alignment of the

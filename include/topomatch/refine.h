@@ -41,12 +41,12 @@
 // fits closer and maps better on 12 of 15). Each finalist fits as closely as the closer of
 // its two directions, and the closest fit of all wins, in that direction; energies within
 // 1e-6 are ties (a symmetric shape fits equally under each symmetry), won by the start
-// listed first, the seed, and within a finalist by the forward direction. So the global
-// choice does not depend on which shape is called the source more than the starts do.
+// listed first, the seed; within a finalist the reverse is kept only if strictly lower. So
+// the global choice depends on which shape is called the source no more than the starts do.
 // No ground truth is used.
 // A user's landmarks (RefineOptions::landmarks) are trusted instead: they constrain every
 // shell of every start (their own pose and the principal-axis poses; the closest fit wins)
-// and of the other direction.
+// and of every finalist's other direction.
 // The result is carried to every input vertex (each decimated-away vertex of the shape that
 // moved goes with the coarse vertex it was merged into, and each source vertex takes the
 // nearest target vertex near its coarse image). Deterministic for any thread count.
@@ -83,7 +83,9 @@ struct RefineOptions {
     /// and through the shells up to this k (0 or less: up to last_shell); the finalists then
     /// run the whole schedule on the finer copies.
     int hypothesis_shell = 100;
-    int finalists = 2;              ///< starts of least coarse energy aligned on the finer copies (and the seed's, always)
+    /// Starts of least coarse energy aligned on the finer copies (and the seed's, always); each
+    /// also costs one reverse alignment per entry of reverse_fades.
+    int finalists = 2;
     double normal_weight = 0.1;     ///< of the unit normals against positions (unit area)
     double spectral_weight = 0.03;  ///< of the spectral coordinates (M-orthonormal on unit area)
     int spectral_dimensions = 10;   ///< non-constant eigenfunctions in the product space
@@ -107,7 +109,8 @@ struct RefineOptions {
     bool arap = true;
     /// The anchors are a user's landmarks: trusted, so every start holds them (their own pose
     /// and, with seedless_starts, the principal-axis poses), their weight does not fade with
-    /// k, and the other direction holds them too (one alignment, the landmarks its anchors).
+    /// k, and the other direction holds them too (one alignment per finalist, the landmarks its
+    /// anchors).
     bool landmarks = false;
     /// Align the other way too: the target to the source, once per finalist, seeded by its map
     /// at `reverse_anchors` spread source vertices; the closest fit of any finalist in either
