@@ -813,9 +813,10 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     if (!starts.empty() && starts[0].seed == 0 && std::find(order.begin(), order.end(), 0) == order.end())
         order.push_back(0);
     // The finalists on the finer copies, each then also the other way (below); the closest fit
-    // (lowest product-space energy) of any of them in either direction wins. (Each was also aligned with the Dirichlet energy alone until
-    // 2026-12-21, for parts glued in the source that hold ARAP back; the other direction,
-    // which deforms the target, does that now, and no map of the dev data changed without it.)
+    // (lowest product-space energy) of any of them in either direction wins. (Each was also
+    // aligned with the Dirichlet energy alone until 2026-12-21, for parts glued in the source
+    // that hold ARAP back; the other direction, which deforms the target, does that now, and
+    // no map of the dev data changed without it.)
     std::vector<Alignment> finalists(order.size());
     std::vector<std::vector<int>> schedules(finalists.size());
     const TargetSide fineTargets(T, shellSchedule(options, Aligner::maxShell(S, T)), options);
@@ -874,10 +875,9 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         stage("reverse");
     }
     // Each finalist's closer direction (forward unless the reverse is strictly lower), and of
-    // these the closest fit wins.
-    // Energies within a millionth of the unit-area shapes' size are float noise (a shape and its
-    // copy fit to 1e-6 or less under each of its symmetries): such ties go to the start listed
-    // first (the seed before the others).
+    // these the closest fit wins. Energies within a millionth of the unit-area shapes' size are
+    // float noise (a shape and its copy fit to 1e-6 or less under each of its symmetries): such
+    // ties go to the start listed first (the seed before the others).
     std::vector<std::size_t> keptBack(finalists.size(), 0);
     std::vector<double> best(finalists.size());
     for (std::size_t f = 0; f < finalists.size(); ++f) {

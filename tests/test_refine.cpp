@@ -16,8 +16,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <fstream>
+#include <limits>
 
 using namespace topomatch;
 using V = Eigen::Vector3d;
