@@ -696,14 +696,17 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     const std::size_t fine = options.max_vertices, coarse = std::min(options.hypothesis_vertices, fine);
     // Most of this is the fine copies' eigen-solves, each on one thread: they start first (four
     // tasks handed out as they came took a third longer on two cores).
+    // The small copies need the eigenpairs of the starts' shells only (up to hypothesis_shell).
+    const int coarsePairs =
+        options.hypothesis_shell > 0 ? std::min(options.last_shell, options.hypothesis_shell) : options.last_shell;
     tbb::parallel_invoke(
         [&] {
             S = prepareShape(source, fine, options.last_shell, "source");
-            Sc = prepareShape(source, coarse, options.last_shell, "source");
+            Sc = prepareShape(source, coarse, coarsePairs, "source");
         },
         [&] {
             T = prepareShape(target, fine, options.last_shell, "target");
-            Tc = prepareShape(target, coarse, options.last_shell, "target");
+            Tc = prepareShape(target, coarse, coarsePairs, "target");
         });
     // The anchor sets: the seed's (or the landmarks), then the alternatives', then the
     // spectral starts', on each copy (the spectral ones from the finer copies' eigenfunctions).
