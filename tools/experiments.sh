@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# The paper's evaluation repeated on real data (issue 4): TOPKIDS dev ordered pairs with the
-# full method and the geodesic and biharmonic baselines, and the qualitative cases (SHREC'07
-# Watertight women and teapots, the human with a shortcut) with pictures.
+# The paper's evaluation repeated on real data (issue 4): TOPKIDS dev ordered pairs with
+# topomatch at its defaults, the paper's method as published (--refine none), and the geodesic
+# and biharmonic baselines (each refined, as the defaults are), and the qualitative cases
+# (SHREC'07 Watertight women and teapots, the human with a shortcut) with pictures.
 #   tools/experiments.sh DATA_DIR OUT_DIR [-j N]
-# DATA_DIR is ../shared/data (read, never copied). Results: OUT_DIR/{method,geodesic,
+# DATA_DIR is ../shared/data (read, never copied). Results: OUT_DIR/{method,paper,geodesic,
 # biharmonic}/summary.{tsv,json}, OUT_DIR/cases/*, then tools/experiments_report.py writes
 # the tables and the curve plot that EXPERIMENTS.md quotes. Resumable: rerun to continue.
 # TOPKIDS maps are scored on every k-th vertex, 1000 per pair (the full score of a bad map
@@ -39,6 +40,7 @@ run() { # name, extra options
   "$bin" batch "$pairs" --out-dir "$out/$name" --cache "$out/cache" -j "$jobs" --eval-vertices 1000 "$@" || true
 }
 run method
+run paper --refine none
 run geodesic --side none
 run biharmonic --side none --distance biharmonic
 
@@ -49,17 +51,21 @@ w="$data/watertight/meshes" l="$data/watertight/landmarks" h="$data/human-shortc
 qual() { # name source target truth views
   local name=$1 s=$2 t=$3 gt=$4 views=$5
   mkdir -p "$cases/$name"
-  for side in auto none; do
-    local pics=()
+  # auto: the defaults; none: the geodesic baseline, refined; paper: the paper's method as
+  # published (--refine none).
+  for side in auto none paper; do
+    local pics=() opts=(--side "$side")
     [[ $side == auto ]] && pics=(--out-dir "$cases/$name")
-    "$bin" match "$s" "$t" -o "$cases/$name/$side.txt" --side "$side" --cache "$out/cache" \
+    [[ $side == paper ]] && opts=(--side auto --refine none)
+    "$bin" match "$s" "$t" -o "$cases/$name/$side.txt" "${opts[@]}" --cache "$out/cache" \
       --json "$cases/$name/$side.match.json" -q "${pics[@]}"
     if [[ -n $gt ]]; then
       "$bin" eval --source "$s" --target "$t" --map "$cases/$name/$side.txt" --gt "$gt" \
         --json "$cases/$name/$side.eval.json" -q
     fi
-    python3 "$here/render_pair.py" "$s" "$t" "$cases/$name/$side.txt" "$cases/$name/$side.png" --size 240 \
-      --views "$views"
+    [[ $side == paper ]] ||
+      python3 "$here/render_pair.py" "$s" "$t" "$cases/$name/$side.txt" "$cases/$name/$side.png" --size 240 \
+        --views "$views"
   done
   for f in source_level target_level; do
     [[ -f $cases/$name/$f.ply ]] &&

@@ -4,14 +4,17 @@
   tools/experiments_report.py OUT_DIR
 
 Writes OUT_DIR/report.md (markdown tables) and OUT_DIR/curves.svg (Princeton cumulative curves,
-mean over the pairs, of the full method and the two baselines).
+mean over the pairs: topomatch at its defaults, the paper's method as published and the two
+baselines, refined as the defaults are).
 """
 import json, os, sys
 
-METHODS = [("method", "full method (--side auto)"), ("geodesic", "geodesic baseline (--side none)"),
-           ("biharmonic", "biharmonic baseline (--side none --distance biharmonic)")]
+METHODS = [("method", "topomatch, defaults (--side auto, refined)"),
+           ("paper", "paper's method (--refine none)"),
+           ("geodesic", "geodesic baseline, refined (--side none)"),
+           ("biharmonic", "biharmonic baseline, refined (--side none --distance biharmonic)")]
 DEV = ["kid01-kid05", "kid02-kid09", "kid03-kid12", "kid06-kid14", "kid07-kid15", "kid10-kid13"]
-COLORS = {"method": "#c0392b", "geodesic": "#2471a3", "biharmonic": "#229954"}
+COLORS = {"method": "#c0392b", "paper": "#e67e22", "geodesic": "#2471a3", "biharmonic": "#229954"}
 
 
 def load(out, name):
@@ -38,8 +41,11 @@ def stats(rows):
 
 
 def svg(curves, path):
-    W, H, L, B, T, R = 560, 360, 60, 50, 20, 20
-    pw, ph = W - L - R, H - T - B
+    # The plot, then the legend below it, one line per curve.
+    W, L, B, T, R = 560, 60, 50, 20, 20
+    ph = 290
+    H = T + ph + B + 16 * len(curves) + 8
+    pw = W - L - R
     xs = [0.01 * k for k in range(26)]
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" font-family="sans-serif" font-size="12">',
            f'<rect width="{W}" height="{H}" fill="white"/>']
@@ -51,17 +57,17 @@ def svg(curves, path):
         x = L + pw * k / 5
         out.append(f'<line x1="{x:.1f}" y1="{T}" x2="{x:.1f}" y2="{T + ph}" stroke="#eee"/>')
         out.append(f'<text x="{x:.1f}" y="{T + ph + 18}" text-anchor="middle">{0.05 * k:.2f}</text>')
-    out.append(f'<text x="{L + pw / 2}" y="{H - 8}" text-anchor="middle">geodesic error / sqrt(area)</text>')
+    out.append(f'<text x="{L + pw / 2}" y="{T + ph + 36}" text-anchor="middle">geodesic error / sqrt(area)</text>')
     out.append(f'<text x="14" y="{T + ph / 2}" transform="rotate(-90 14 {T + ph / 2})" text-anchor="middle">'
                f'correspondences within</text>')
-    ly = T + 12
+    ly, lx = T + ph + B + 12, L
     for name, label, curve, dash in curves:
         pts = " ".join(f"{L + pw * x / 0.25:.1f},{T + ph - ph * y:.1f}" for x, y in zip(xs, curve))
         d = ' stroke-dasharray="5,4"' if dash else ""
         out.append(f'<polyline points="{pts}" fill="none" stroke="{COLORS[name]}" stroke-width="2"{d}/>')
-        out.append(f'<line x1="{L + pw - 250}" y1="{ly - 4}" x2="{L + pw - 225}" y2="{ly - 4}" '
+        out.append(f'<line x1="{lx:.1f}" y1="{ly - 4}" x2="{lx + 25:.1f}" y2="{ly - 4}" '
                    f'stroke="{COLORS[name]}" stroke-width="2"{d}/>')
-        out.append(f'<text x="{L + pw - 220}" y="{ly}">{label}</text>')
+        out.append(f'<text x="{lx + 30:.1f}" y="{ly}">{label}</text>')
         ly += 16
     out.append("</svg>")
     with open(path + ".tmp", "w") as f:
@@ -89,8 +95,8 @@ def main():
                          f"{st['err']:.4f} | {st['sym']:.4f} |")
     lines.append("")
     # The six dev pairs one by one.
-    lines.append("| pair | side, t | error (method) | sym | geodesic | sym | biharmonic | sym |")
-    lines.append("|---|---|---:|---:|---:|---:|---:|---:|")
+    lines.append("| pair | side, t | defaults | sym | paper's method | sym | geodesic | sym | biharmonic | sym |")
+    lines.append("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     by = {name: {r["name"]: r for r in s["results"]} for name, s in summaries.items() if s}
     for p in DEV:
         m = by.get("method", {}).get(p)
@@ -102,7 +108,7 @@ def main():
             row += f" {r['mean_error']:.4f} | {r['mean_error_sym']:.4f} |" if r and "mean_error" in r else " - | - |"
         lines.append(row)
     lines.append("")
-    # Sides chosen by the full method.
+    # Sides chosen at the defaults.
     if summaries["method"]:
         res = summaries["method"]["results"]
         count = {}
@@ -131,22 +137,24 @@ def main():
     # Qualitative cases.
     cases = os.path.join(out, "cases")
     if os.path.isdir(cases):
-        lines.append("| case | side | levels t | genus | error (method) | sym | baseline | sym | seconds |")
-        lines.append("|---|---|---|---:|---:|---:|---:|---:|---:|")
+        lines.append("| case | side | levels t | genus | error (defaults) | sym | --side none | sym | "
+                     "paper's method | sym | seconds |")
+        lines.append("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
         for c in sorted(os.listdir(cases)):
             mj = os.path.join(cases, c, "auto.match.json")
             if not os.path.exists(mj):
                 continue
             m = json.load(open(mj))
             ev = {}
-            for side in ("auto", "none"):
+            for side in ("auto", "none", "paper"):
                 p = os.path.join(cases, c, side + ".eval.json")
                 ev[side] = json.load(open(p)) if os.path.exists(p) else None
             def e(side, key):
                 return f"{ev[side][key]:.4f}" if ev[side] else "-"
             lines.append(f"| {c} | {m['side']} | {m['level']['source']:.2f} / {m['level']['target']:.2f} | "
                          f"{m['genus']} | {e('auto', 'mean_error')} | {e('auto', 'mean_error_sym')} | "
-                         f"{e('none', 'mean_error')} | {e('none', 'mean_error_sym')} | {m['seconds_total']:.1f} |")
+                         f"{e('none', 'mean_error')} | {e('none', 'mean_error_sym')} | "
+                         f"{e('paper', 'mean_error')} | {e('paper', 'mean_error_sym')} | {m['seconds_total']:.1f} |")
     with open(os.path.join(out, "report.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     print("\n".join(lines))
