@@ -75,6 +75,8 @@ Json toJson(const PairRecord& r) {
     j["sparse_pairs"] = r.sparse_pairs;
     j["D_iso"] = r.d_iso;
     j["refine_start"] = r.refine_start.empty() ? Json(nullptr) : Json(r.refine_start);
+    j["refine_margin"] = r.refine_margin < 0 ? Json(nullptr) : Json(r.refine_margin);
+    j["refine_uncertain"] = r.refine_uncertain;
     j["fields_solved"] = r.fields_solved;
     j["fields_reused"] = r.fields_reused;
     j["seconds"] = r.seconds;
@@ -106,6 +108,8 @@ PairRecord fromJson(const Json& j) {
     r.sparse_pairs = j.at("sparse_pairs");
     r.d_iso = j.at("D_iso");
     if (j.contains("refine_start") && j.at("refine_start").is_string()) r.refine_start = j.at("refine_start");
+    if (j.contains("refine_margin") && j.at("refine_margin").is_number()) r.refine_margin = j.at("refine_margin");
+    r.refine_uncertain = j.value("refine_uncertain", false);
     r.fields_solved = j.at("fields_solved");
     r.fields_reused = j.at("fields_reused");
     r.seconds = j.at("seconds");
@@ -177,6 +181,10 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
             rec.d_iso = r.surface_match.d_iso;
             for (const auto& h : r.refinement.hypotheses)
                 if (r.refined && h.won) rec.refine_start = h.name;
+            if (r.refined) {
+                rec.refine_margin = r.refinement.margin;
+                rec.refine_uncertain = r.refinement.uncertain;
+            }
             std::vector<std::string> comments = {"topomatch batch " + p.name + ": " + p.source + " -> " + p.target,
                                                  describeResult(r)};
             for (const std::string& line : mapMeshComments(p.source, source, p.target, target)) comments.push_back(line);
@@ -221,7 +229,7 @@ std::string summaryTsv(const BatchSummary& s) {
     std::ostringstream out;
     out << "name\tsource\ttarget\tstatus\tside\tt_source\tt_target\tgenus\tsamples\tsparse_pairs\tD_iso\t"
            "fields_solved\tfields_reused\tresumed\tseconds\tmean_error\tmean_error_sym\tD_grd\tD_grd_normalized\t"
-           "refine_start\n";
+           "refine_start\trefine_margin\trefine_uncertain\n";
     char buf[64];
     const auto num = [&](double x) {
         std::snprintf(buf, sizeof buf, "%.6g", x);
@@ -237,7 +245,8 @@ std::string summaryTsv(const BatchSummary& s) {
                 << num(r.D_grd_normalized) << '\t';
         else
             out << "-\t-\t-\t-\t";
-        out << (r.refine_start.empty() ? "-" : r.refine_start) << '\n';
+        out << (r.refine_start.empty() ? "-" : r.refine_start) << '\t' << (r.refine_margin < 0 ? "-" : num(r.refine_margin))
+            << '\t' << (r.refine_start.empty() ? "-" : r.refine_uncertain ? "1" : "0") << '\n';
     }
     return out.str();
 }

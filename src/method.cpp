@@ -981,6 +981,16 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
     }
     r.refined = true;
     r.dense = r.refinement.dense;
+    if (r.refinement.uncertain) {
+        std::string start;
+        for (const auto& h : r.refinement.hypotheses)
+            if (h.won) start = h.name;
+        char line[160];
+        std::snprintf(line, sizeof line, "the start '%s' fits within %.1f %% of the winner '%s' with another map",
+                      r.refinement.rival.c_str(), 100.0 * r.refinement.margin, start.c_str());
+        r.warnings.push_back(std::string("the global choice is uncertain: ") + line +
+                             "; check the map, or give a few landmarks (match --landmarks), which settle such a choice");
+    }
     r.seed_target_samples = r.target_samples;
     for (std::size_t k = 0; k < r.source_samples.size(); ++k)
         r.target_samples[k] = r.dense[std::size_t(r.source_samples[k])];

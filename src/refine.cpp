@@ -35,6 +35,14 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
+/// A finalist's map counts as another map when it lies farther than this from the winner's
+/// (mass-weighted mean distance on the target, unit area; on the 240 TOPKIDS dev pairs the
+/// other finalists' distances fall in two groups, below 0.075 and above 0.1),
+/// and the choice as uncertain when such a map fits within this share of the winner's energy.
+/// Both chosen on the 240 ordered TOPKIDS dev pairs (EXPERIMENTS.md); they change no map.
+constexpr double kRivalDistance = 0.1;
+constexpr double kUncertainMargin = 0.05;
+
 /// A mesh as the alignment sees it: scaled to unit area about its centroid, decimated when
 /// fine, with an M-orthonormal eigenbasis of the decimated copy (column 0 constant).
 struct Shape {
@@ -897,6 +905,30 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     for (std::size_t at = 0; at < finalists.size(); ++at)
         if (best[at] <= least + 1e-6 && (chosen == finalists.size() || order[at] < order[chosen])) chosen = at;
     out.hypotheses[order[chosen]].won = true;
+    // How clearly the fit chose: each finalist's map (its closer direction's) against the
+    // winner's, and the closest fit among those whose map lies elsewhere.
+    {
+        const auto mapOf = [&](std::size_t f) -> const std::vector<int>& {
+            const bool reverse = !backs[f].empty() && backs[f][keptBack[f]].energy < finalists[f].energy;
+            return reverse ? backs[f][keptBack[f]].backward : finalists[f].forward;
+        };
+        const std::vector<int>& winner = mapOf(chosen);
+        double rivalFit = 0.0;
+        for (std::size_t f = 0; f < finalists.size(); ++f) {
+            const std::vector<int>& map = mapOf(f);
+            double d = 0.0;
+            for (Eigen::Index i = 0; i < S.X.rows(); ++i)
+                d += S.mass(i) * (T.X.row(map[std::size_t(i)]) - T.X.row(winner[std::size_t(i)])).norm();
+            out.hypotheses[order[f]].map_distance = d;
+            if (f != chosen && d > kRivalDistance && (out.rival.empty() || best[f] < rivalFit)) {
+                out.rival = out.hypotheses[order[f]].name;
+                rivalFit = best[f];
+                // A gap within a millionth is a tie, as in the choice above.
+                out.margin = best[f] - least <= 1e-6 ? 0.0 : (best[f] - least) / least;
+            }
+        }
+        out.uncertain = !out.rival.empty() && out.margin < kUncertainMargin;
+    }
     out.shells = schedules[chosen];
     Alignment a = std::move(finalists[chosen]);
     out.energy = a.energy;

@@ -102,6 +102,9 @@ TEST_CASE("a batch solves each field once and scores the pairs with truth and re
     const std::string tsv = testutil::readFile(out + "/summary.tsv");
     CHECK(testutil::lineCount(tsv) == 4);
     CHECK(tsv.rfind("name\tsource\ttarget\tstatus", 0) == 0);
+    CHECK(tsv.find("\trefine_start\trefine_margin\trefine_uncertain\n") != std::string::npos);
+    std::map<std::string, double> margins;
+    for (const auto& r : s.pairs) margins[r.name] = r.refine_margin;
     CHECK(testutil::readFile(out + "/summary.json").find("\"fields_computed\": 4") != std::string::npos);
     std::map<std::string, std::string> maps;
     for (const auto& r : s.pairs) maps[r.name] = testutil::readFile(out + "/" + r.name + ".txt");
@@ -110,6 +113,7 @@ TEST_CASE("a batch solves each field once and scores the pairs with truth and re
     s = runBatch(pairs, smallBatch(out, 2));
     CHECK(s.resumed == 3);
     CHECK(s.fields_computed == 0);
+    for (const auto& r : s.pairs) CHECK(r.refine_margin == margins[r.name]);
     CHECK(s.pairs[2].evaluated);
     CHECK(s.pairs[2].mean_error < 0.01);
     // One record lost (an interrupt before it was written): that pair alone runs, on cached fields.
@@ -297,6 +301,8 @@ TEST_CASE("a batch run in shards and merged gives the one-process summary and ma
         CHECK(merged.pairs[i].d_iso == one.pairs[i].d_iso);
         CHECK(merged.pairs[i].mean_error == one.pairs[i].mean_error);
         CHECK(merged.pairs[i].refine_start == one.pairs[i].refine_start);
+        CHECK(merged.pairs[i].refine_margin == one.pairs[i].refine_margin); // read back from the records
+        CHECK(merged.pairs[i].refine_uncertain == one.pairs[i].refine_uncertain);
         if (one.pairs[i].status == "ok") CHECK_FALSE(one.pairs[i].refine_start.empty());
         CHECK(testutil::readFile(parts + "/" + pairs[i].name + ".txt") ==
               testutil::readFile(whole + "/" + pairs[i].name + ".txt"));

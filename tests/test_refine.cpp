@@ -342,9 +342,60 @@ TEST_CASE("every finalist is aligned the other way too and the closest fit of an
     for (const auto& h : r.hypotheses)
         if (h.won) CHECK(h.reverse_energy == r.reverse_energy);
     CHECK(r.direction == (r.reverse_energy < wonForward ? "reverse" : "forward")); // the winner's closer direction
+    // Both finalists found the truth, so neither is the other's rival: the choice is certain.
+    for (const auto& h : r.hypotheses) {
+        CHECK((h.fine_energy < 0.0) == (h.map_distance < 0.0)); // measured for the finalists only
+        if (h.won) CHECK(h.map_distance == 0.0);
+        if (h.fine_energy >= 0.0) CHECK(h.map_distance < 0.05);
+    }
+    CHECK(r.rival.empty());
+    CHECK(r.margin == -1.0);
+    CHECK_FALSE(r.uncertain);
     const double error = identityError(figure, copy, r.dense);
     MESSAGE("error " << error << ", direction " << r.direction);
     CHECK(error < 0.03);
+}
+
+TEST_CASE("a symmetric shape is reported uncertain, the same shape with a bump off its axes is not" * doctest::test_suite("slow")) {
+    // An ellipsoid with three unequal axes on the icosahedron's vertices, which a half turn
+    // about each coordinate axis keeps: the four principal-axis starts give four maps (the
+    // identity and the half turns) that fit it equally. A bump between +x and +y is moved by
+    // every half turn, so there only the identity fits.
+    const auto shape = [](bool bump) {
+        Mesh m = makeSphere(1.0, 3);
+        for (auto& p : m.vertices) {
+            const double lift = bump ? 0.5 * std::exp(-(p - V(1, 1, 0).normalized()).squaredNorm() / 0.1) : 0.0;
+            p *= 1.0 + lift;
+            p = V(1.6 * p.x(), 1.0 * p.y(), 0.6 * p.z());
+        }
+        return m;
+    };
+    RefineOptions o;
+    o.only_starts = {"axes +++", "axes +--", "axes -+-", "axes --+"};
+    o.finalists = 4;
+    for (const bool bump : {false, true}) {
+        const Mesh m = shape(bump);
+        const Refinement r = refineMap(m, m, {}, o);
+        std::size_t far = 0;
+        for (const auto& h : r.hypotheses) {
+            MESSAGE(std::string(bump ? "bump " : "symmetric ") << h.name << ": forward " << h.fine_energy << ", reverse "
+                                                                << h.reverse_energy << ", map distance " << h.map_distance
+                                                                << std::string(h.won ? " (won)" : ""));
+            far += h.map_distance > 0.1;
+        }
+        MESSAGE("rival '" << r.rival << "', margin " << r.margin << ", uncertain " << r.uncertain << ", error "
+                          << identityError(m, m, r.dense));
+        CHECK(far == 3); // the three half turns lie elsewhere either way
+        CHECK(r.rival != "");
+        CHECK(identityError(m, m, r.dense) < (bump ? 0.01 : 1.0)); // with the bump, the identity
+        if (bump) {
+            CHECK_FALSE(r.uncertain);
+            CHECK(r.margin > 1.0); // the half turns fit far worse
+        } else {
+            CHECK(r.uncertain);
+            CHECK(r.margin < 0.01);
+        }
+    }
 }
 
 TEST_CASE("open meshes with several components and unequal vertex counts" * doctest::test_suite("slow")) {

@@ -57,6 +57,10 @@ struct PairRecord {
     std::size_t samples = 0, sparse_pairs = 0;
     double d_iso = 0;
     std::string refine_start;  ///< the refinement's winning start; empty: not refined
+    /// The refinement's margin to its rival and whether the choice is uncertain (refine.h's
+    /// Refinement::margin, −1: no rival or not refined).
+    double refine_margin = -1;
+    bool refine_uncertain = false;
     std::size_t fields_solved = 0, fields_reused = 0; ///< this pair's fields: solved, or from the cache
     double seconds = 0;
     bool evaluated = false;   ///< truth given and scored

@@ -43,7 +43,9 @@
 // 1e-6 are ties (a symmetric shape fits equally under each symmetry), won by the start
 // listed first, the seed; within a finalist the reverse is kept only if strictly lower. So
 // the global choice depends on which shape is called the source no more than the starts do.
-// No ground truth is used.
+// No ground truth is used. The report says how clearly the fit chose: the closest fit among
+// the finalists whose map lies elsewhere (the rival) and its relative margin; below 5 % the
+// choice is flagged uncertain (Refinement::uncertain).
 // A user's landmarks (RefineOptions::landmarks) are trusted instead: they constrain every
 // shell of every start (their own pose and the principal-axis poses; the closest fit wins)
 // and of every finalist's other direction.
@@ -137,6 +139,9 @@ struct RefineHypothesis {
     /// are ranked by energy + bending.
     double bending = 0.0, fine_bending = 0.0;
     double reverse_energy = -1.0; ///< a finalist's other direction, the closest of reverse_fades (−1: not aligned so)
+    /// A finalist's map (of its closer direction) from the winner's: the mass-weighted mean
+    /// distance of their images on the target's copy, unit area (0 for the winner; −1: not a finalist).
+    double map_distance = -1.0;
 };
 
 struct Refinement {
@@ -151,6 +156,16 @@ struct Refinement {
     double reverse_bending = -1.0;           ///< and its √(μ τᵀΛτ) on the target's copy
     double reverse_fade = -1.0;              ///< the anchor fade of the reverse kept (RefineOptions::reverse_fades)
     std::vector<double> reverse_energies;    ///< the final energy of each reverse_fades entry, in order
+    /// How clearly the fit chose the map: among the finalists whose map_distance exceeds 0.1
+    /// (another map, not the winner's up to rounding), the closest fit is the rival, and margin
+    /// is (its energy − the winner's) / the winner's, each finalist's energy being that of its
+    /// closer direction. uncertain: a rival within 5 %: the energies cannot tell the two maps
+    /// apart, and on the 240 ordered TOPKIDS dev pairs four in five such maps were above
+    /// 0.15, against two in five of all (landmarks settle such a choice). No rival: rival
+    /// empty, margin −1, uncertain false.
+    std::string rival;
+    double margin = -1.0;
+    bool uncertain = false;
     std::size_t source_vertices = 0, target_vertices = 0; ///< of the meshes aligned (decimated)
     double seconds = 0.0;
     std::vector<std::pair<std::string, double>> stage_seconds; ///< its parts, in order

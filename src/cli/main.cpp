@@ -385,9 +385,10 @@ int runBatch(const BatchArgs& a, const Common& c) {
     o.on_pair = [&](const PairRecord& r, std::size_t done, std::size_t total) {
         char line[300];
         if (r.status == "ok")
-            std::snprintf(line, sizeof line, "[%zu/%zu] %s: %s%s t = %.2f / %.2f, genus %d, %.1f s%s", done, total,
+            std::snprintf(line, sizeof line, "[%zu/%zu] %s: %s%s t = %.2f / %.2f, genus %d, %.1f s%s%s", done, total,
                           r.name.c_str(), r.resumed ? "(resumed) " : "", r.side.c_str(), r.source_t, r.target_t, r.genus,
-                          r.seconds, r.evaluated ? (", error " + std::to_string(r.mean_error)).c_str() : "");
+                          r.seconds, r.evaluated ? (", error " + std::to_string(r.mean_error)).c_str() : "",
+                          r.refine_uncertain ? ", global choice uncertain" : "");
         else
             std::snprintf(line, sizeof line, "[%zu/%zu] %s: %s%s%s", done, total, r.name.c_str(), r.status.c_str(),
                           r.message.empty() ? "" : ": ", r.message.c_str());
@@ -400,6 +401,13 @@ int runBatch(const BatchArgs& a, const Common& c) {
                     "reused %zu; %.1f s\n",
                     (fs::path(o.out_dir) / (base + ".tsv")).string().c_str(), s.pairs.size(), s.resumed, s.no_levels,
                     s.failed, s.fields_computed, s.fields_reused, s.seconds);
+    const std::size_t uncertain =
+        std::size_t(std::count_if(s.pairs.begin(), s.pairs.end(), [](const PairRecord& r) { return r.refine_uncertain; }));
+    if (!c.quiet && uncertain > 0)
+        std::fprintf(stderr,
+                     "topomatch: warning: %zu of %zu pairs with an uncertain global choice (refine_uncertain in the "
+                     "summary): check their maps, or match them with landmarks\n",
+                     uncertain, s.pairs.size());
     for (const auto& r : s.pairs)
         if (r.status == "error") std::fprintf(stderr, "topomatch: %s: %s\n", r.name.c_str(), r.message.c_str());
     return s.failed + s.no_levels > 0 ? 1 : 0;

@@ -113,6 +113,7 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
                                   {"bending", h.bending},
                                   {"fine_bending", h.fine_energy < 0 ? Json(nullptr) : Json(h.fine_bending)},
                                   {"reverse_energy", h.reverse_energy < 0 ? Json(nullptr) : Json(h.reverse_energy)},
+                                  {"map_distance", h.map_distance < 0 ? Json(nullptr) : Json(h.map_distance)},
                                   {"won", h.won}});
             if (h.won) start = h.name;
         }
@@ -125,6 +126,9 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
                        {"reverse_fade", f.reverse_fade < 0 ? Json(nullptr) : Json(f.reverse_fade)},
                        {"reverse_energies", f.reverse_energies},
                        {"hypotheses", hypotheses},
+                       {"rival", f.rival.empty() ? Json(nullptr) : Json(f.rival)},
+                       {"margin", f.margin < 0 ? Json(nullptr) : Json(f.margin)},
+                       {"uncertain", f.uncertain},
                        {"shells", f.shells},
                        {"hypothesis_shells", f.hypothesis_shells},
                        {"energy", f.energy},
