@@ -95,6 +95,11 @@ def test_match_gives_the_command_line_s_map_byte_for_byte(tmp_path):
     rep = r["report"]
     assert rep["side"] == "inner" and rep["genus"] == 0
     assert rep["refine"]["method"] == "shells"
+    # How clearly the fit chose, and the warning that goes with it.
+    ref = rep["refine"]
+    assert ref["uncertain"] == (ref["margin"] is not None and ref["margin"] < 0.05)
+    assert ref["uncertain"] == any("global choice is uncertain" in w for w in r["warnings"])
+    assert all(h["map_distance"] is None or h["map_distance"] >= 0 for h in ref["hypotheses"])
     assert "refine" in stages and stages[0] == "inner fields"
     # Every option the same, defaults included (the canonical text of both).
     with open(tmp_path / "map.json") as f:
