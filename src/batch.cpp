@@ -76,7 +76,7 @@ Json toJson(const PairRecord& r) {
     j["D_iso"] = r.d_iso;
     j["refine_start"] = r.refine_start.empty() ? Json(nullptr) : Json(r.refine_start);
     j["refine_margin"] = r.refine_margin < 0 ? Json(nullptr) : Json(r.refine_margin);
-    j["refine_uncertain"] = r.refine_uncertain;
+    j["refine_uncertain"] = r.refine_judged ? Json(r.refine_uncertain) : Json(nullptr);
     j["fields_solved"] = r.fields_solved;
     j["fields_reused"] = r.fields_reused;
     j["seconds"] = r.seconds;
@@ -109,7 +109,8 @@ PairRecord fromJson(const Json& j) {
     r.d_iso = j.at("D_iso");
     if (j.contains("refine_start") && j.at("refine_start").is_string()) r.refine_start = j.at("refine_start");
     if (j.contains("refine_margin") && j.at("refine_margin").is_number()) r.refine_margin = j.at("refine_margin");
-    r.refine_uncertain = j.value("refine_uncertain", false);
+    r.refine_judged = j.contains("refine_uncertain") && j.at("refine_uncertain").is_boolean();
+    r.refine_uncertain = r.refine_judged && j.at("refine_uncertain").get<bool>();
     r.fields_solved = j.at("fields_solved");
     r.fields_reused = j.at("fields_reused");
     r.seconds = j.at("seconds");
@@ -246,7 +247,7 @@ std::string summaryTsv(const BatchSummary& s) {
         else
             out << "-\t-\t-\t-\t";
         out << (r.refine_start.empty() ? "-" : r.refine_start) << '\t' << (r.refine_margin < 0 ? "-" : num(r.refine_margin))
-            << '\t' << (r.refine_start.empty() ? "-" : r.refine_uncertain ? "1" : "0") << '\n';
+            << '\t' << (r.refine_start.empty() || !r.refine_judged ? "-" : r.refine_uncertain ? "1" : "0") << '\n';
     }
     return out.str();
 }

@@ -114,6 +114,25 @@ TEST_CASE("a batch solves each field once and scores the pairs with truth and re
     CHECK(s.resumed == 3);
     CHECK(s.fields_computed == 0);
     for (const auto& r : s.pairs) CHECK(r.refine_margin == margins[r.name]);
+    {
+        // A record from before the margin existed: resumed, its flag unknown ("-"), not "0".
+        const std::string path = out + "/self.json";
+        std::istringstream in(testutil::readFile(path));
+        std::string kept, line;
+        while (std::getline(in, line))
+            if (line.find("\"refine_uncertain\"") == std::string::npos) kept += line + "\n";
+        REQUIRE(kept.size() < testutil::readFile(path).size());
+        std::ofstream(path) << kept;
+        s = runBatch(pairs, smallBatch(out, 2));
+        CHECK(s.resumed == 3);
+        CHECK_FALSE(s.pairs[2].refine_judged);
+        CHECK(s.pairs[0].refine_judged);
+        const std::string again = testutil::readFile(out + "/summary.tsv");
+        const std::size_t row = again.find("\nself\t");
+        REQUIRE(row != std::string::npos);
+        const std::string selfRow = again.substr(row + 1, again.find('\n', row + 1) - row - 1);
+        CHECK(selfRow.substr(selfRow.rfind('\t')) == "\t-");
+    }
     CHECK(s.pairs[2].evaluated);
     CHECK(s.pairs[2].mean_error < 0.01);
     // One record lost (an interrupt before it was written): that pair alone runs, on cached fields.

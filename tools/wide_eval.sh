@@ -63,9 +63,11 @@ import csv, sys
 rows = list(csv.DictReader(open(sys.argv[1]), delimiter='\t'))
 ok = [r for r in rows if r['mean_error'] not in ('-', '')]
 for r in rows:
-    print(f"{r['name']:24s} {r['status']:4s} {r['side']:6s} {r['mean_error']:>9s} {r['mean_error_sym']:>9s} {r.get('refine_start', '-')}")
+    flag = '  uncertain' if r.get('refine_uncertain') == '1' else ''
+    print(f"{r['name']:24s} {r['status']:4s} {r['side']:6s} {r['mean_error']:>9s} {r['mean_error_sym']:>9s} {r.get('refine_start', '-')}{flag}")
 if ok:
     e = [float(r['mean_error']) for r in ok]
     print(f"{len(ok)} of {len(rows)} pairs scored: mean error {sum(e) / len(e):.4f}, "
-          f"{sum(x > 0.15 for x in e)} above 0.15, worst {max(e):.4f}")
+          f"{sum(x > 0.15 for x in e)} above 0.15, worst {max(e):.4f}; "
+          f"{sum(r.get('refine_uncertain') == '1' for r in rows)} with an uncertain global choice")
 PY

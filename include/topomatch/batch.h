@@ -58,9 +58,11 @@ struct PairRecord {
     double d_iso = 0;
     std::string refine_start;  ///< the refinement's winning start; empty: not refined
     /// The refinement's margin to its rival and whether the choice is uncertain (refine.h's
-    /// Refinement::margin, −1: no rival or not refined).
+    /// Refinement::margin, −1: no rival or not refined). Records written before 2026-12-24's
+    /// session 29 have neither: refine_judged false, the summary shows "-".
     double refine_margin = -1;
     bool refine_uncertain = false;
+    bool refine_judged = true;
     std::size_t fields_solved = 0, fields_reused = 0; ///< this pair's fields: solved, or from the cache
     double seconds = 0;
     bool evaluated = false;   ///< truth given and scored
