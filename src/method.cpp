@@ -989,7 +989,9 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
         std::snprintf(line, sizeof line, "the start '%s' fits within %.1f %% of the winner '%s' with another map",
                       r.refinement.rival.c_str(), 100.0 * r.refinement.margin, start.c_str());
         r.warnings.push_back(std::string("the global choice is uncertain: ") + line +
-                             "; check the map, or give a few landmarks (match --landmarks), which settle such a choice");
+                             (options.landmarks.empty()
+                                  ? "; check the map, or give a few landmarks (match --landmarks), which settle such a choice"
+                                  : "; check the map, or give more landmarks"));
     }
     r.seed_target_samples = r.target_samples;
     for (std::size_t k = 0; k < r.source_samples.size(); ++k)

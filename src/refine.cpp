@@ -37,7 +37,7 @@ using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::R
 
 /// A finalist's map counts as another map when it lies farther than this from the winner's
 /// (mass-weighted mean distance on the target, unit area; on the 240 TOPKIDS dev pairs the
-/// other finalists' distances fall in two groups, below 0.075 and above 0.1),
+/// fewest of the other finalists' distances lie between 0.075 and 0.1),
 /// and the choice as uncertain when such a map fits within this share of the winner's energy.
 /// Both chosen on the 240 ordered TOPKIDS dev pairs (EXPERIMENTS.md); they change no map.
 constexpr double kRivalDistance = 0.1;

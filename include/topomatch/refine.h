@@ -157,7 +157,7 @@ struct Refinement {
     double reverse_fade = -1.0;              ///< the anchor fade of the reverse kept (RefineOptions::reverse_fades)
     std::vector<double> reverse_energies;    ///< the final energy of each reverse_fades entry, in order
     /// How clearly the fit chose the map: among the finalists whose map_distance exceeds 0.1
-    /// (another map, not the winner's up to rounding), the closest fit is the rival, and margin
+    /// (another map, not nearly the winner's), the closest fit is the rival, and margin
     /// is (its energy − the winner's) / the winner's, each finalist's energy being that of its
     /// closer direction. uncertain: a rival within 5 %: the energies cannot tell the two maps
     /// apart, and on the 240 ordered TOPKIDS dev pairs four in five such maps were above
