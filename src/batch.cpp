@@ -180,9 +180,8 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
             rec.samples = r.surface_match.source_samples.size();
             rec.sparse_pairs = r.source_samples.size();
             rec.d_iso = r.surface_match.d_iso;
-            for (const auto& h : r.refinement.hypotheses)
-                if (r.refined && h.won) rec.refine_start = h.name;
             if (r.refined) {
+                rec.refine_start = winningStart(r.refinement);
                 rec.refine_margin = r.refinement.margin;
                 rec.refine_uncertain = r.refinement.uncertain;
             }

@@ -982,12 +982,9 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
     r.refined = true;
     r.dense = r.refinement.dense;
     if (r.refinement.uncertain) {
-        std::string start;
-        for (const auto& h : r.refinement.hypotheses)
-            if (h.won) start = h.name;
         char line[160];
         std::snprintf(line, sizeof line, "the start '%s' fits within %.1f %% of the winner '%s' with another map",
-                      r.refinement.rival.c_str(), 100.0 * r.refinement.margin, start.c_str());
+                      r.refinement.rival.c_str(), 100.0 * r.refinement.margin, winningStart(r.refinement).c_str());
         r.warnings.push_back(std::string("the global choice is uncertain: ") + line +
                              (options.landmarks.empty()
                                   ? "; check the map, or give a few landmarks (match --landmarks), which settle such a choice"
@@ -1021,10 +1018,7 @@ std::string describeResult(const MethodResult& r) {
 
 std::string describeRefinement(const MethodResult& r) {
     if (!r.refined) return "";
-    std::string start;
-    for (const auto& h : r.refinement.hypotheses)
-        if (h.won) start = h.name;
-    return "refined by smooth shells from the start '" + start + "' (" + r.refinement.deformation +
+    return "refined by smooth shells from the start '" + winningStart(r.refinement) + "' (" + r.refinement.deformation +
            (r.refinement.direction == "reverse" ? ", then the target aligned to the source)" : ")");
 }
 

@@ -30,6 +30,12 @@ RefineMethod parseRefineMethod(const std::string& name) {
 
 const char* refineMethodName(RefineMethod method) { return method == RefineMethod::Shells ? "shells" : "none"; }
 
+std::string winningStart(const Refinement& r) {
+    for (const auto& h : r.hypotheses)
+        if (h.won) return h.name;
+    return "";
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;

@@ -171,6 +171,9 @@ struct Refinement {
     std::vector<std::pair<std::string, double>> stage_seconds; ///< its parts, in order
 };
 
+/// The name of the start that won (RefineHypothesis::won); empty when none did.
+std::string winningStart(const Refinement& r);
+
 /// Refines a map from matched anchor vertices (pairs source vertex, target vertex; may be
 /// empty when options.seedless_starts is set). Each of `alternatives` (other sparse maps of
 /// the same kind, e.g. MethodResult::other_anchors) is one more start, "family 2", "family 3",
