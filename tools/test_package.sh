@@ -16,7 +16,13 @@ cmake -S "$here/../tests/consumer" -B "$work/b" "${generator[@]}" -DCMAKE_BUILD_
 cmake --build "$work/b" > "$work/build.log" || { cat "$work/build.log"; exit 1; }
 "$work/b/consumer"
 # method.h (the whole method) and batch.h need no OpenVDB header: only field.h and voxelize.h do.
-includes=$(printf '#include <topomatch/method.h>\n#include <topomatch/batch.h>\n' |
-  c++ -std=c++17 -fsyntax-only -H -x c++ -I "$work/prefix/include" -I /usr/include/eigen3 - 2>&1 | grep -c 'openvdb/' || true)
+# The compile must succeed on its own (a header that does not compile fails here, not as a count
+# of 0); -H lists every header it opened, on stderr.
+printf '#include <topomatch/method.h>\n#include <topomatch/batch.h>\n' |
+  c++ -std=c++17 -fsyntax-only -H -x c++ -I "$work/prefix/include" -I /usr/include/eigen3 - 2> "$work/headers.log" ||
+  { cat "$work/headers.log" >&2; echo "test_package: method.h and batch.h do not compile from the install" >&2; exit 1; }
+grep -q 'topomatch/method.h' "$work/headers.log" ||
+  { echo "test_package: the compiler listed no header (-H gave no list): cannot check OpenVDB's absence" >&2; exit 1; }
+includes=$(grep -c 'openvdb/' "$work/headers.log" || true) # grep -c prints 0 and exits 1 on no match
 [ "$includes" = 0 ] || { echo "test_package: method.h or batch.h pulls in $includes OpenVDB headers" >&2; exit 1; }
 echo "test_package: find_package(topomatch) works from a fresh install; method.h and batch.h include no OpenVDB header"
