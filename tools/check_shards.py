@@ -1,14 +1,17 @@
 #!/usr/bin/env python3
 """Checks a batch run in shards and merged against the same batch run in one process.
 
-    check_shards.py SHARDED_DIR ONE_DIR [--shards N] [--solved-once]
+    check_shards.py SHARDED_DIR ONE_DIR [--shards N] [--solved-once] [--expect NAME=STATUS ...]
 
 SHARDED_DIR holds the shards' files, their summary.shard-I-of-N.json and the merged summary.tsv;
 ONE_DIR the one-process run. Checked: the merged summary.tsv equals ONE_DIR's but for the timing,
 field-count and resumed columns; every map (NAME.txt, NAME.sparse.txt) is byte for byte the same;
 no lock or temporary file is left in either folder or its cache. With --shards N it prints the
 fields the N shards' last runs solved and the fields in the cache; with --solved-once they must be
-equal (each field solved by exactly one process: no task was killed and rerun). Prints one line per problem and exits 1 on any.
+equal (each field solved by exactly one process: no task was killed and rerun). Every pair must
+have succeeded (status "ok", with its maps) in both runs, but those named by --expect NAME=STATUS,
+which must end with that status: two runs that failed alike are no match. Prints one line per
+problem and exits 1 on any.
 """
 import argparse
 import glob
@@ -33,8 +36,16 @@ def main():
     ap.add_argument("one")
     ap.add_argument("--shards", type=int, default=0)
     ap.add_argument("--solved-once", action="store_true")
+    ap.add_argument("--expect", action="append", default=[], metavar="NAME=STATUS",
+                    help="a pair expected to end with STATUS (e.g. 'no comparable levels'), not ok")
     a = ap.parse_args()
     problems = []
+    expected = {}
+    for e in a.expect:
+        name, sep, status = e.partition("=")
+        if not sep:
+            ap.error(f"--expect {e}: not NAME=STATUS")
+        expected[name] = status
 
     merged, single = table(os.path.join(a.sharded, "summary.tsv")), table(os.path.join(a.one, "summary.tsv"))
     if merged != single:
@@ -44,6 +55,23 @@ def main():
         if len(merged) != len(single):
             problems.append(f"summary rows: {len(merged)} merged, {len(single)} in one process")
     names = [row[0] for row in merged[1:]]
+    for label, rows in (("merged", merged), ("one process", single)):
+        status = rows[0].index("status")
+        seen = {row[0]: row[status] for row in rows[1:]}
+        if not seen:
+            problems.append(f"{label}: no pair in summary.tsv")
+        for name, got in seen.items():
+            want = expected.get(name, "ok")
+            if got != want:
+                problems.append(f"{label}: pair {name} ended '{got}', expected '{want}'")
+            if want == "ok":
+                for suffix in (".txt", ".sparse.txt"):
+                    folder = a.sharded if label == "merged" else a.one
+                    if not os.path.exists(os.path.join(folder, name + suffix)):
+                        problems.append(f"{label}: pair {name} is ok but has no {name}{suffix}")
+        for name in expected:
+            if name not in seen:
+                problems.append(f"{label}: expected pair {name} is not in summary.tsv")
     for name in names:
         for suffix in (".txt", ".sparse.txt"):
             x, y = os.path.join(a.sharded, name + suffix), os.path.join(a.one, name + suffix)

@@ -33,14 +33,26 @@ for i in 0 1 2 3; do
 done
 status=0
 for p in "${pids[@]}"; do wait "$p" || status=$((status == 0 ? $? : status)); done
-# Exit 1 only means some pair had no comparable levels (a result); 2 or a signal is a failure.
+# Exit 1 means some pair had no comparable levels (a result: the pairs in $expect below);
+# 2 or a signal is a failure.
 [ "$status" -le 1 ] || { echo "test_shards: a shard failed with exit $status" >&2; exit 1; }
-"$tm" batch "$work/pairs.tsv" --out-dir "$work/shards" --merge "${opts[@]}" || [ $? -eq 1 ]
-"$tm" batch "$work/pairs.tsv" --out-dir "$work/one" "${opts[@]}" || [ $? -eq 1 ]
+# The pairs that end otherwise than ok, with their status; every other pair must succeed, and the
+# merge and the one-process batch exit 1 exactly when some pair is listed here.
+# Today --side auto stops at the inner side for the torus and the double torus, whose inner
+# levels never reach one genus at one t (--side outer finds them comparable): a known gap of
+# the auto rule, listed here so that a change of it shows.
+expect=(--expect "torus-double=no comparable levels" --expect "double-torus=no comparable levels")
+want=$(( ${#expect[@]} > 0 ? 1 : 0 )) # the exit code of a batch with those pairs
+code=0
+"$tm" batch "$work/pairs.tsv" --out-dir "$work/shards" --merge "${opts[@]}" || code=$?
+[ "$code" = "$want" ] || { echo "test_shards: the merge exited $code, expected $want" >&2; exit 1; }
+code=0
+"$tm" batch "$work/pairs.tsv" --out-dir "$work/one" "${opts[@]}" || code=$?
+[ "$code" = "$want" ] || { echo "test_shards: the one-process batch exited $code, expected $want" >&2; exit 1; }
 
 py=python3
 [ -x /usr/bin/python3 ] && py=/usr/bin/python3
-"$py" "$here/check_shards.py" "$work/shards" "$work/one" --shards 4 --solved-once
+"$py" "$here/check_shards.py" "$work/shards" "$work/one" --shards 4 --solved-once "${expect[@]}"
 # Every cached field reads back as a field (the levels command parses it whole).
 n=0
 for f in "$work/shards/cache/"*.vdb; do
