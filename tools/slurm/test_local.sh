@@ -8,7 +8,9 @@
 # Without PAIRS it makes a list over data/'s shapes, with small fields (quick). Installs Debian's
 # slurm-wlm and munge when they are missing (as root). Time limit: TEST_SLURM_LIMIT seconds
 # (default 1200). Exits 0 with a line saying SKIPPED and why when Slurm cannot be started here
-# (no root to install it, no packages); any other problem fails it (exit 1).
+# (no root to install it, no packages, a daemon that does not come up); under CI=true (or
+# TEST_SLURM_REQUIRED=1) each of those is a failure instead (exit 1, the daemons' logs printed).
+# Any other problem fails it (exit 1).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
@@ -16,7 +18,25 @@ tm=$(realpath "${1:-$root/build/topomatch}")
 limit=${TEST_SLURM_LIMIT:-1200}
 start=$SECONDS
 say() { echo "test_local: $*"; }
-skip() { echo "test_local: SKIPPED: $*" >&2; exit 0; }
+work=
+# What the daemons said: their logs and the jobs' outputs (nothing before the work folder exists).
+diagnose() {
+  [ -n "$work" ] || return 0
+  echo "--- squeue / sinfo" >&2
+  squeue 2>&1 | head -20 >&2 || true
+  sinfo 2>&1 | head -5 >&2 || true
+  for f in "$work"/log/*.log "$work"/log/*.out "$work"/out/slurm-*.out; do
+    [ -f "$f" ] && { echo "--- $f (last lines)" >&2; tail -15 "$f" >&2; }
+  done
+  return 0
+}
+required=${TEST_SLURM_REQUIRED:-0}
+[ "${CI:-}" = true ] && required=1
+skip() {
+  [ "$required" = 1 ] && fail "not tested, and under CI=true a Slurm test that did not run is a failure: $*"
+  echo "test_local: SKIPPED: $*" >&2
+  exit 0
+}
 fail() { echo "test_local: FAILED: $*" >&2; diagnose; exit 1; }
 
 if ! command -v slurmctld > /dev/null || ! command -v munged > /dev/null; then
@@ -36,15 +56,6 @@ stop() {
   rm -rf "$work"
 }
 trap stop EXIT
-diagnose() {
-  echo "--- squeue / sinfo" >&2
-  squeue 2>&1 | head -20 >&2 || true
-  sinfo 2>&1 | head -5 >&2 || true
-  for f in "$work"/log/*.log "$work"/out/slurm-*.out; do
-    [ -f "$f" ] && { echo "--- $f (last lines)" >&2; tail -15 "$f" >&2; }
-  done
-  return 0
-}
 deadline() { [ $((SECONDS - start)) -lt "$limit" ] || fail "over the time limit of $limit s"; }
 
 # munge: our own daemon, key and socket.
@@ -110,7 +121,7 @@ for _ in $(seq 120); do
   case $state in idle*|mix*|alloc*) up=1; break ;; esac
   sleep 0.5
 done
-[ "$up" = 1 ] || { diagnose; skip "slurmctld/slurmd did not bring the node up within 60 s (node state '$state'; logs above)"; }
+[ "$up" = 1 ] || { [ "$required" = 1 ] || diagnose; skip "slurmctld/slurmd did not bring the node up within 60 s (node state '$state'; logs above)"; }
 say "Slurm $(sinfo -V | cut -d' ' -f2) up on $node: 1 node, 2 CPUs (after $((SECONDS - start)) s)"
 
 # The batch.
