@@ -41,17 +41,23 @@ add_test(NAME bad_inputs COMMAND bash ${PROJECT_SOURCE_DIR}/tools/bad_inputs.sh 
 add_test(NAME concurrent_shards COMMAND bash ${PROJECT_SOURCE_DIR}/tools/test_shards.sh $<TARGET_FILE:topomatch_cli>)
 set_tests_properties(concurrent_shards PROPERTIES LABELS slow)
 
-# The Python module's tests (pytest), when the module is built and pytest is there.
-if(TARGET _topomatch)
-  execute_process(COMMAND ${Python_EXECUTABLE} -c "import pytest, numpy" RESULT_VARIABLE TM_NO_PYTEST
-                  OUTPUT_QUIET ERROR_QUIET)
-  if(TM_NO_PYTEST EQUAL 0)
-    add_test(NAME python COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/tests/python)
-    set_tests_properties(python PROPERTIES ENVIRONMENT
-      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;TOPOMATCH_CLI=$<TARGET_FILE:topomatch_cli>;TOPOMATCH_DATA_DIR=${PROJECT_SOURCE_DIR}/data")
+# The Python module's tests (pytest). Left out only when the module is turned off
+# (-DTOPOMATCH_PYTHON=OFF, as the sanitized build does); otherwise the test is there, and when
+# the module was not built or pytest or numpy is missing it says so and is reported skipped
+# (exit 77), or fails under CI=true: a suite that did not run is not a pass.
+if(NOT TOPOMATCH_PYTHON STREQUAL "OFF")
+  if(TARGET _topomatch)
+    set(TM_PY_MODULE 1)
   else()
-    message(STATUS "topomatch: no pytest or numpy for ${Python_EXECUTABLE}: the Python tests are left out (apt-get install python3-pytest python3-numpy)")
+    set(TM_PY_MODULE 0)
   endif()
+  if(NOT Python_EXECUTABLE)
+    set(Python_EXECUTABLE python3)
+  endif()
+  add_test(NAME python COMMAND bash ${PROJECT_SOURCE_DIR}/tests/python/run.sh ${Python_EXECUTABLE} ${TM_PY_MODULE}
+                                    ${PROJECT_SOURCE_DIR}/tests/python)
+  set_tests_properties(python PROPERTIES SKIP_RETURN_CODE 77 ENVIRONMENT
+    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;TOPOMATCH_CLI=$<TARGET_FILE:topomatch_cli>;TOPOMATCH_DATA_DIR=${PROJECT_SOURCE_DIR}/data")
 endif()
 
 # The installed CMake package used by another project (find_package). Not in sanitized builds:
