@@ -36,6 +36,29 @@ std::string winningStart(const Refinement& r) {
     return "";
 }
 
+FinalistChoice chooseFinalist(const std::vector<double>& forward, const std::vector<std::vector<double>>& reverse,
+                              const std::vector<std::size_t>& order) {
+    const std::size_t n = forward.size();
+    if (n == 0 || reverse.size() != n || order.size() != n)
+        throw std::invalid_argument("chooseFinalist: forward, reverse and order differ in length or are empty");
+    FinalistChoice c;
+    c.kept_reverse.assign(n, 0);
+    c.fit.resize(n);
+    for (std::size_t f = 0; f < n; ++f) {
+        c.fit[f] = forward[f];
+        for (std::size_t e = 0; e < reverse[f].size(); ++e)
+            if (reverse[f][e] < reverse[f][c.kept_reverse[f]] - 1e-6) c.kept_reverse[f] = e;
+        if (!reverse[f].empty()) c.fit[f] = std::min(c.fit[f], reverse[f][c.kept_reverse[f]]);
+    }
+    const double least = *std::min_element(c.fit.begin(), c.fit.end());
+    std::size_t chosen = n;
+    for (std::size_t at = 0; at < n; ++at)
+        if (c.fit[at] <= least + 1e-6 && (chosen == n || order[at] < order[chosen])) chosen = at;
+    c.winner = chosen;
+    c.reversed = !reverse[chosen].empty() && reverse[chosen][c.kept_reverse[chosen]] < forward[chosen];
+    return c;
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -895,21 +918,19 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     // these the closest fit wins. Energies within a millionth of the unit-area shapes' size are
     // float noise (a shape and its copy fit to 1e-6 or less under each of its symmetries): such
     // ties go to the start listed first (the seed before the others).
-    std::vector<std::size_t> keptBack(finalists.size(), 0);
-    std::vector<double> best(finalists.size());
+    std::vector<double> forwardFits(finalists.size());
+    std::vector<std::vector<double>> reverseFits(finalists.size());
     for (std::size_t f = 0; f < finalists.size(); ++f) {
-        best[f] = finalists[f].energy;
-        for (std::size_t e = 0; e < backs[f].size(); ++e)
-            if (backs[f][e].energy < backs[f][keptBack[f]].energy - 1e-6) keptBack[f] = e;
-        if (!backs[f].empty()) {
-            out.hypotheses[order[f]].reverse_energy = backs[f][keptBack[f]].energy;
-            best[f] = std::min(best[f], backs[f][keptBack[f]].energy);
-        }
+        forwardFits[f] = finalists[f].energy;
+        for (const auto& b : backs[f]) reverseFits[f].push_back(b.energy);
     }
+    const FinalistChoice choice = chooseFinalist(forwardFits, reverseFits, order);
+    const std::vector<std::size_t>& keptBack = choice.kept_reverse;
+    const std::vector<double>& best = choice.fit;
+    for (std::size_t f = 0; f < finalists.size(); ++f)
+        if (!backs[f].empty()) out.hypotheses[order[f]].reverse_energy = backs[f][keptBack[f]].energy;
     const double least = *std::min_element(best.begin(), best.end());
-    std::size_t chosen = finalists.size();
-    for (std::size_t at = 0; at < finalists.size(); ++at)
-        if (best[at] <= least + 1e-6 && (chosen == finalists.size() || order[at] < order[chosen])) chosen = at;
+    const std::size_t chosen = choice.winner;
     out.hypotheses[order[chosen]].won = true;
     // How clearly the fit chose: each finalist's map (its closer direction's) against the
     // winner's, and the closest fit among those whose map lies elsewhere.

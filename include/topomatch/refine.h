@@ -174,6 +174,22 @@ struct Refinement {
 /// The name of the start that won (RefineHypothesis::won); empty when none did.
 std::string winningStart(const Refinement& r);
 
+/// The choice among the finalists (the rule refineMap() applies after the reverse step):
+/// each finalist's reverse is the closest of its fades (ties within 1e-6: the first), its
+/// closer direction is the reverse only where that is strictly lower than its forward fit, and
+/// the finalist whose closer direction fits closest wins; fits within 1e-6 of the least are
+/// ties, which go to the start listed first (lowest `order`).
+struct FinalistChoice {
+    std::size_t winner = 0;                ///< index into the finalists
+    std::vector<std::size_t> kept_reverse; ///< per finalist, which fade's reverse is kept
+    std::vector<double> fit;               ///< per finalist, its closer direction's energy
+    bool reversed = false;                 ///< the winner's reverse gives the map
+};
+/// `forward[f]`: finalist f's forward energy; `reverse[f]`: its reverse energy at each fade
+/// (empty: aligned one way only); `order[f]`: its start's place in the list of starts.
+FinalistChoice chooseFinalist(const std::vector<double>& forward, const std::vector<std::vector<double>>& reverse,
+                              const std::vector<std::size_t>& order);
+
 /// Refines a map from matched anchor vertices (pairs source vertex, target vertex; may be
 /// empty when options.seedless_starts is set). Each of `alternatives` (other sparse maps of
 /// the same kind, e.g. MethodResult::other_anchors) is one more start, "family 2", "family 3",
