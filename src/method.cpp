@@ -858,20 +858,12 @@ private:
             stage("compare the levels' maps");
             const auto start = Clock::now();
             for (LevelTrial& trial : trials_) carryToInputs(trial, source_, target_);
-            // The first level's map stands unless it is the odd one out: it disagrees with the
-            // others more than kOutlier times as much as the median level does. Then the level
-            // that disagrees least takes its place (ties: the shallower).
+            // The first level's map stands unless it is the odd one out (consensusLevel()).
             const std::vector<double> spread = disagreements(trials_, source_, target_);
-            std::size_t medoid = 0;
-            for (std::size_t c = 0; c < trials_.size(); ++c) {
+            for (std::size_t c = 0; c < trials_.size(); ++c)
                 r_.level_candidates.push_back(
                     {chosen_->first.levels[trials_[c].source].t, trials_[c].match.d_iso, spread[c]});
-                if (spread[c] < spread[medoid]) medoid = c;
-            }
-            std::vector<double> others(spread.begin() + 1, spread.end());
-            std::nth_element(others.begin(), others.begin() + std::ptrdiff_t(others.size() / 2), others.end());
-            constexpr double kOutlier = 1.5;
-            if (spread[0] > kOutlier * others[others.size() / 2]) pick_ = medoid;
+            pick_ = consensusLevel(spread);
             addSeconds(r_.seconds, "consensus", since(start));
         }
         const LevelTrial& best = trials_[pick_];

@@ -89,4 +89,14 @@ SideChoice chooseSide(const std::vector<LevelInfo>& sourceInner, const std::vect
     return c;
 }
 
+std::size_t consensusLevel(const std::vector<double>& spread) {
+    if (spread.size() < 2) return 0;
+    std::size_t medoid = 0;
+    for (std::size_t c = 0; c < spread.size(); ++c)
+        if (spread[c] < spread[medoid]) medoid = c;
+    std::vector<double> others(spread.begin() + 1, spread.end());
+    std::nth_element(others.begin(), others.begin() + std::ptrdiff_t(others.size() / 2), others.end());
+    return spread[0] > kConsensusOutlier * others[others.size() / 2] ? medoid : 0;
+}
+
 } // namespace topomatch

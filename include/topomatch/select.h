@@ -71,4 +71,12 @@ SideChoice chooseSide(const std::vector<LevelInfo>& sourceInner, const std::vect
                       const std::vector<LevelInfo>& sourceOuter, const std::vector<LevelInfo>& targetOuter,
                       LevelPolicy policy = LevelPolicy::Same, std::size_t minVertices = 0);
 
+/// The rule of `--level-choice consensus`, from each candidate level's disagreement with the
+/// others' maps (`spread[0]`: the selected level's, then the deeper ones): the selected level
+/// stands unless it is the odd one out, disagreeing more than kConsensusOutlier times as much
+/// as the median of the others (the upper median for an even count); then the level that
+/// disagrees least takes its place (ties: the shallower). Returns the index into `spread`.
+constexpr double kConsensusOutlier = 1.5;
+std::size_t consensusLevel(const std::vector<double>& spread);
+
 } // namespace topomatch
