@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <numeric>
+#include <string>
 #include <vector>
 
 namespace topomatch {
@@ -36,8 +37,9 @@ struct Quadric {
     }
 };
 
-Decimation unchanged(const Mesh& mesh) {
+Decimation unchanged(const Mesh& mesh, std::string why = {}) {
     Decimation d;
+    d.short_of_target = std::move(why);
     d.mesh = mesh;
     d.original.resize(mesh.vertices.size());
     std::iota(d.original.begin(), d.original.end(), 0);
@@ -68,10 +70,15 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonMa
     constexpr double kTurn = 0.5;
     constexpr double kSliver = 0.1;
     const std::size_t n = mesh.vertices.size();
-    if (targetVertices >= n || targetVertices < 4) return unchanged(mesh);
+    if (targetVertices >= n) return unchanged(mesh);
+    if (targetVertices < 4)
+        return unchanged(mesh, "no closed surface has fewer than 4 vertices: " + std::to_string(targetVertices) +
+                                   " asked for, the mesh kept as it was");
     const Topology topology = analyzeTopology(mesh);
-    if (topology.vertices != n || (!lockNonManifold && (topology.nonmanifold_edges > 0 || topology.nonmanifold_vertices > 0)))
-        return unchanged(mesh);
+    if (topology.vertices != n)
+        return unchanged(mesh, std::to_string(n - topology.vertices) + " vertices in no face: the mesh kept as it was");
+    if (!lockNonManifold && (topology.nonmanifold_edges > 0 || topology.nonmanifold_vertices > 0))
+        return unchanged(mesh, "non-manifold (and not asked to lock those vertices): the mesh kept as it was");
 
     std::vector<std::array<int, 3>> faces = mesh.faces;
     std::vector<char> faceAlive(faces.size(), 1), alive(n, 1), boundary(n, 0), locked(n, 0);
@@ -257,6 +264,11 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonMa
 
     Decimation d;
     d.decimated = true;
+    if (remaining > targetVertices)
+        d.short_of_target = "stopped at " + std::to_string(remaining) + " of the " + std::to_string(targetVertices) +
+                            " vertices asked for: every collapse left would change the topology, turn or thin a face, "
+                            "or move a boundary vertex" +
+                            (persist ? std::string() : std::string(" or a vertex with three neighbours (persist lets those move)"));
     std::vector<int> coarse(n, -1);
     for (std::size_t v = 0; v < n; ++v)
         if (alive[v]) {

@@ -21,6 +21,7 @@
 
 #include "topomatch/mesh.h"
 
+#include <string>
 #include <vector>
 
 namespace topomatch {
@@ -30,6 +31,9 @@ struct Decimation {
     std::vector<int> original;       ///< coarse vertex → input vertex
     std::vector<int> representative; ///< input vertex → coarse vertex
     bool decimated = false;          ///< false: the input came back as it was
+    /// Why fewer vertices could not be had, when the result has more than asked for (empty
+    /// when the target was reached, or the mesh was no larger than it).
+    std::string short_of_target;
 };
 
 Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonManifold = false, bool persist = false);
