@@ -117,3 +117,24 @@ TEST_CASE("genus at t = 0 and shapes matched as they are") {
     CHECK_FALSE(equalGenusAtZero(table({1}), table({0})));
     CHECK_FALSE(equalGenusAtZero(table({-1}), table({-1})));
 }
+
+TEST_CASE("consensus: the selected level stands unless it is the odd one out, then the one that disagrees least") {
+    // No other level to compare with: the selected one.
+    CHECK(consensusLevel({}) == 0);
+    CHECK(consensusLevel({0.7}) == 0);
+    // The selected level disagrees like the others (1.2 < 1.5 × the median 1.0): it stands,
+    // although level 2 disagrees less.
+    CHECK(consensusLevel({1.2, 1.0, 0.8, 1.1}) == 0);
+    // Exactly 1.5 times the median is not yet "more than": it stands.
+    CHECK(consensusLevel({1.5, 1.0, 1.0, 1.0}) == 0);
+    // Outvoted (3.0 > 1.5 × 1.0): the level that disagrees least, level 2.
+    CHECK(consensusLevel({3.0, 1.0, 0.5, 1.2}) == 2);
+    // Ties among the rest go to the shallower level.
+    CHECK(consensusLevel({3.0, 0.5, 0.5, 0.9}) == 1);
+    // An even count of others: the upper median (0.2, 0.4, 1.0, 2.0 → 1.0) is the bar.
+    CHECK(consensusLevel({1.4, 0.2, 0.4, 1.0, 2.0}) == 0);
+    CHECK(consensusLevel({1.6, 0.2, 0.4, 1.0, 2.0}) == 1);
+    // Two levels: the other is the median; outvoted only when it agrees better.
+    CHECK(consensusLevel({2.0, 1.0}) == 1);
+    CHECK(consensusLevel({1.0, 1.0}) == 0);
+}
