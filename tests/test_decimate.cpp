@@ -54,10 +54,20 @@ TEST_CASE("a fine jittered torus reaches the vertex count asked for, with persis
             h ^= h >> 32;
             m.vertices[v](k) += jitter * (double(h % 2001) / 1000.0 - 1.0);
         }
-    CHECK(decimate(m, 1000).mesh.vertices.size() > 2000); // without `persist`, as the matcher uses it (2063)
+    // Without `persist`, as the matcher uses it: the target, or the reason it was not reached.
+    const Decimation plain = decimate(m, 1000);
+    MESSAGE("without persist: " << plain.mesh.vertices.size() << " vertices; " << plain.short_of_target);
+    REQUIRE(plain.decimated);
+    CHECK(plain.mesh.vertices.size() >= 1000);
+    CHECK((plain.mesh.vertices.size() == 1000) == plain.short_of_target.empty());
+    if (plain.mesh.vertices.size() > 1000) {
+        CHECK(plain.short_of_target.find("stopped at " + std::to_string(plain.mesh.vertices.size()) + " of the 1000") == 0);
+        CHECK(plain.short_of_target.find("persist") != std::string::npos);
+    }
     const Decimation d = decimate(m, 1000, false, true);
     REQUIRE(d.decimated);
     CHECK(d.mesh.vertices.size() == 1000);
+    CHECK(d.short_of_target.empty());
     const Topology t = analyzeTopology(d.mesh);
     CHECK(t.closed_manifold);
     CHECK(t.genus == 1);
@@ -85,6 +95,13 @@ TEST_CASE("meshes it should not touch come back unchanged") {
     const Decimation d = decimate(bad, 50);
     CHECK_FALSE(d.decimated);
     CHECK(d.mesh.vertices.size() == bad.vertices.size());
+    // Each says why it was not decimated, but the one that asked for no fewer vertices.
+    CHECK(decimate(m, m.vertices.size()).short_of_target.empty());
+    CHECK(d.short_of_target.find("non-manifold") != std::string::npos);
+    CHECK(decimate(m, 3).short_of_target.find("fewer than 4") != std::string::npos);
+    Mesh loose = m;
+    loose.vertices.push_back({3, 3, 3});
+    CHECK(decimate(loose, 50).short_of_target.find("1 vertices in no face") == 0);
 }
 
 TEST_CASE("two balls touching at a vertex: refused, or decimated around the locked vertex") {
