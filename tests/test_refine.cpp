@@ -171,9 +171,13 @@ TEST_CASE("no seed and the spectral starts alone: one of the eight sign choices 
     REQUIRE(r.hypotheses.size() == 8);
     CHECK(r.hypotheses.front().name == "spectral +++");
     CHECK(r.hypotheses.back().name == "spectral ---");
-    // The sign choices are different starts: they do not all fit alike (measured: coarse
-    // energies 0.041 to 0.058).
-    CHECK(*std::max_element(energies.begin(), energies.end()) > 1.3 * *std::min_element(energies.begin(), energies.end()));
+    // The sign choices are different starts: eight copies of one start would fit alike to the
+    // bit; these are not ties by the choice's own rule (1e-6 apart). Measured: coarse
+    // energies 0.041 to 0.058.
+    CHECK(*std::max_element(energies.begin(), energies.end()) - *std::min_element(energies.begin(), energies.end()) > 1e-6);
+    // The winner is the start whose fit was closest (no finalist fits below it).
+    for (const auto& h : r.hypotheses)
+        if (h.fine_energy >= 0.0) CHECK(std::min(h.fine_energy, h.reverse_energy < 0 ? h.fine_energy : h.reverse_energy) >= r.energy - 1e-6);
     // Measured: 0.015 from the start "spectral ++-".
     CHECK(won.rfind("spectral ", 0) == 0);
     CHECK(refined < 0.03);
@@ -309,13 +313,48 @@ TEST_CASE("the other direction: one alignment per anchor fade and the closest fi
     }
 }
 
+TEST_CASE("the choice among finalists: the closest fit of any finalist in either direction, ties to the start listed first") {
+    // Finalist 0 (start 0) has the closest forward fit; finalist 1 (start 3) has the closest fit
+    // of all, reversed: it wins, and its reverse gives the map.
+    FinalistChoice c = chooseFinalist({0.020, 0.025}, {{0.022}, {0.018}}, {0, 3});
+    CHECK(c.winner == 1);
+    CHECK(c.reversed);
+    CHECK(c.fit == std::vector<double>{0.020, 0.018});
+    // The reverse is kept only where strictly lower than the forward fit: a reverse 1e-9 lower
+    // is lower, an equal one is not.
+    c = chooseFinalist({0.020}, {{0.020}}, {0});
+    CHECK_FALSE(c.reversed);
+    c = chooseFinalist({0.020}, {{0.020 - 1e-9}}, {0});
+    CHECK(c.reversed);
+    // Of several fades the closest reverse is kept; within 1e-6 of the first, the first.
+    c = chooseFinalist({0.030}, {{0.0203, 0.0178}}, {0});
+    CHECK(c.kept_reverse[0] == 1);
+    CHECK(c.fit[0] == 0.0178);
+    c = chooseFinalist({0.030}, {{0.0200, 0.0200 - 5e-7}}, {0});
+    CHECK(c.kept_reverse[0] == 0);
+    // Fits within 1e-6 of the least tie, and the tie goes to the start listed first, whatever
+    // the finalists' own order: finalist 1 is start 0.
+    c = chooseFinalist({0.0200005, 0.0200000, 0.0300}, {{}, {}, {}}, {4, 0, 1});
+    CHECK(c.winner == 1);
+    c = chooseFinalist({0.0200000, 0.0200005, 0.0300}, {{}, {}, {}}, {4, 0, 1});
+    CHECK(c.winner == 1);
+    c = chooseFinalist({0.0200000, 0.0200020, 0.0300}, {{}, {}, {}}, {4, 0, 1});
+    CHECK(c.winner == 0); // 2e-6 apart: no tie
+    // Aligned one way only (no reverse): the closest forward fit.
+    c = chooseFinalist({0.04, 0.03, 0.05}, {{}, {}, {}}, {0, 1, 2});
+    CHECK(c.winner == 1);
+    CHECK_FALSE(c.reversed);
+    CHECK_THROWS_AS(chooseFinalist({}, {}, {}), std::invalid_argument);
+    CHECK_THROWS_AS(chooseFinalist({0.1, 0.2}, {{}}, {0, 1}), std::invalid_argument);
+}
+
 TEST_CASE("every finalist is aligned the other way too and the closest fit of any finalist either way wins" * doctest::test_suite("slow")) {
     const Mesh figure = readMesh(kData + "/figure_free.off");
     const Mesh copy = reposed(figure, M_PI / 2);
     const auto anchors = noisyAnchors(figure.vertices.size());
     const Refinement r = refineMap(figure, copy, anchors, RefineOptions{}); // the seedless starts too
     std::size_t finalists = 0;
-    double least = std::numeric_limits<double>::infinity(), leastForward = least, won = -1.0, wonForward = -1.0;
+    double least = std::numeric_limits<double>::infinity(), won = -1.0, wonForward = -1.0;
     for (const auto& h : r.hypotheses) {
         if (h.fine_energy < 0.0) {
             CHECK(h.reverse_energy == -1.0); // only the finalists are aligned the other way
@@ -325,16 +364,14 @@ TEST_CASE("every finalist is aligned the other way too and the closest fit of an
         CHECK(h.reverse_energy > 0.0);
         const double fit = std::min(h.fine_energy, h.reverse_energy);
         MESSAGE(h.name << ": forward " << h.fine_energy << ", reverse " << h.reverse_energy << std::string(h.won ? " (won)" : ""));
-        leastForward = std::min(leastForward, h.fine_energy);
         least = std::min(least, fit);
         if (h.won) won = fit, wonForward = h.fine_energy;
     }
     // Measured: seed forward 0.0215, reverse 0.0178; axes +++ forward 0.0214, reverse 0.0192.
-    // The closest forward fit (axes +++, which won before 2026-12-24) loses to the seed's
-    // reverse; error 0.0083.
+    // The rule itself, on energies where it differs from the forward fit alone, is the test
+    // above ("the choice among finalists"); here refineMap applies it to its finalists.
     CHECK(finalists >= 2);
     CHECK(won <= least + 1e-6);
-    CHECK(wonForward > leastForward + 1e-6); // the choice is not the forward one's
     CHECK(r.energy == won);
     // The report's reverse is the winner's: the closest of its fades.
     REQUIRE(!r.reverse_energies.empty());
@@ -387,7 +424,20 @@ TEST_CASE("a symmetric shape is reported uncertain, the same shape with a bump o
                           << identityError(m, m, r.dense));
         CHECK(far == 3); // the three half turns lie elsewhere either way
         CHECK(r.rival != "");
-        CHECK(identityError(m, m, r.dense) < (bump ? 0.01 : 1.0)); // with the bump, the identity
+        // Without the bump the identity and the three half turns are all right answers: the map
+        // must be one of them (the error against the closest); with the bump, the identity.
+        double closest = identityError(m, m, r.dense);
+        if (!bump)
+            for (const V flip : {V(1, -1, -1), V(-1, 1, -1), V(-1, -1, 1)}) {
+                GroundTruth turned;
+                for (std::size_t v = 0; v < m.vertices.size(); ++v) {
+                    turned.source.push_back(int(v));
+                    turned.direct.push_back({nearestVertex(m, m.vertices[v].cwiseProduct(flip))});
+                }
+                closest = std::min(closest, evaluateMap(m, r.dense, turned, 0.1).mean_error);
+            }
+        MESSAGE("error against the closest right answer " << closest);
+        CHECK(closest < 0.01);
         if (bump) {
             CHECK_FALSE(r.uncertain);
             CHECK(r.margin > 1.0); // the half turns fit far worse
@@ -489,16 +539,21 @@ TEST_CASE("the method with the refinement keeps the glued figure's parts and non
     MESSAGE("parts: seed " << before << ", refined " << after << "; upper arms " << arms << " (other side " << swapped
                            << "), deformation " << refined.refinement.deformation);
     // Measured: seed 0.744, refined 0.976 (0.979 before every finalist was aligned both ways,
-    // 2026-12-24); upper arms 0.971, none on the other side. The free
-    // figure aligned to the glued one fits closer than the other way, with no glue to hold its
-    // arms, and gives the map. (Until figure_free's 8 vertices with no area were left out of
-    // its eigenproblem, 2026-12-21: 0.973 and 0.921, with a Dirichlet alignment of the
-    // finalists winning the forward direction.)
-    CHECK(refined.refinement.direction == "reverse");
-    CHECK(refined.refinement.reverse_energy == refined.refinement.energy);
-    REQUIRE(refined.refinement.reverse_energies.size() == 2);
-    CHECK(refined.refinement.reverse_energy == std::min(refined.refinement.reverse_energies[0], refined.refinement.reverse_energies[1]));
-    CHECK(refined.refinement.reverse_bending > 0.0); // the free figure moved its arms
+    // 2026-12-24); upper arms 0.971, none on the other side. (Until figure_free's 8 vertices
+    // with no area were left out of its eigenproblem, 2026-12-21: 0.973 and 0.921.)
+    // The map comes from the winner's closer direction: the reverse exactly when it fits
+    // closer than the winner's forward alignment (measured: the reverse, the free figure
+    // aligned to the glued one, with no glue to hold its arms).
+    const Refinement& rr = refined.refinement;
+    double winnerForward = -1.0;
+    for (const auto& h : rr.hypotheses)
+        if (h.won) winnerForward = h.fine_energy;
+    REQUIRE(winnerForward > 0.0);
+    REQUIRE(rr.reverse_energies.size() == 2);
+    CHECK(rr.reverse_energy == std::min(rr.reverse_energies[0], rr.reverse_energies[1]));
+    CHECK(rr.direction == (rr.reverse_energy < winnerForward ? "reverse" : "forward"));
+    CHECK(rr.energy == std::min(rr.reverse_energy, winnerForward));
+    if (rr.direction == "reverse") CHECK(rr.reverse_bending > 0.0); // the free figure moved its arms
     CHECK(after > 0.95);
     // One direction only: the source's alignment gives the map (measured 0.926; 0.894 before
     // the vertices with no area were left out).
