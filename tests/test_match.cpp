@@ -124,9 +124,14 @@ TEST_CASE("several components: the largest are matched, the rest follow their ne
         for (int v = 0; v < base; ++v) exact += m.dense[std::size_t(v)] == whole.dense[std::size_t(v)];
         CHECK(exact == std::size_t(base)); // the ball changes nothing on the body
         for (int t : m.target_samples) CHECK(t < base);
-        if (twoFirst) // the ball's vertices take images near the body's point nearest to them
-            for (std::size_t v = std::size_t(base); v < two.vertices.size(); ++v)
-                CHECK((body.vertices[std::size_t(m.dense[v])] - Eigen::Vector3d(0.8, 0, 1.0)).norm() < 0.8);
+        if (twoFirst) // each of the ball's vertices takes the image of the body's vertex nearest to it
+            for (std::size_t v = std::size_t(base); v < two.vertices.size(); ++v) {
+                std::size_t nearest = 0;
+                for (std::size_t u = 1; u < std::size_t(base); ++u)
+                    if ((two.vertices[u] - two.vertices[v]).squaredNorm() < (two.vertices[nearest] - two.vertices[v]).squaredNorm())
+                        nearest = u;
+                CHECK(m.dense[v] == m.dense[nearest]);
+            }
     }
 }
 
