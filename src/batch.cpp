@@ -82,6 +82,7 @@ Json toJson(const PairRecord& r) {
     j["seconds"] = r.seconds;
     if (r.evaluated) {
         j["truth"] = r.truth;
+        j["scored_vertices"] = r.scored_vertices;
         j["mean_error"] = r.mean_error;
         j["mean_error_sym"] = r.mean_error_sym;
         j["D_grd"] = r.D_grd;
@@ -117,6 +118,7 @@ PairRecord fromJson(const Json& j) {
     if (j.contains("mean_error")) {
         r.evaluated = true;
         r.truth = j.at("truth");
+        r.scored_vertices = j.value("scored_vertices", std::size_t(0));
         r.mean_error = j.at("mean_error");
         r.mean_error_sym = j.at("mean_error_sym");
         r.D_grd = j.at("D_grd");
@@ -203,6 +205,7 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
                 const double radius = farthestPointSamples(target, int(std::max<std::size_t>(rec.sparse_pairs, 1))).radius;
                 const Evaluation e = evaluateMap(target, r.dense, gt, radius, o.eval_vertices);
                 rec.evaluated = true;
+                rec.scored_vertices = e.evaluated;
                 rec.mean_error = e.mean_error;
                 rec.mean_error_sym = e.mean_error_sym;
                 rec.D_grd = e.D_grd;

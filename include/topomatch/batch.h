@@ -66,6 +66,9 @@ struct PairRecord {
     std::size_t fields_solved = 0, fields_reused = 0; ///< this pair's fields: solved, or from the cache
     double seconds = 0;
     bool evaluated = false;   ///< truth given and scored
+    /// Source vertices scored (BatchOptions::eval_vertices caps them; 0: a record from before
+    /// 2026-12-24's session 30, which did not say).
+    std::size_t scored_vertices = 0;
     double mean_error = 0, mean_error_sym = 0, D_grd = 0, D_grd_normalized = 0;
     std::vector<double> curve, curve_sym;
 };
