@@ -1,19 +1,54 @@
 // The command line: field and levels on shipped data, JSON reports, exit codes, no partial output.
 #include "helpers.h"
+#include "topomatch/io.h"
 #include "topomatch/levels.h"
+#include "topomatch/mesh.h"
 
 #include <doctest/doctest.h>
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <fstream>
+#include <sstream>
 
 using testutil::runCli;
 using testutil::TempDir;
+using namespace topomatch;
 
 namespace {
 const std::string kData = TOPOMATCH_DATA_DIR;
 nlohmann::json readJson(const std::string& p) { return nlohmann::json::parse(testutil::readFile(p)); }
+
+/// What an interrupted run left: its exit code and everything it printed on its terminal.
+struct Interrupted {
+    std::string rc, terminal;
+    bool started = false; ///< the sign appeared before the signal was sent
+};
+
+/// Runs the CLI with `args` on a terminal (script(1) gives it one, so it prints its progress
+/// lines), waits until its output shows `sign` (a stage under way, up to 120 s), then sends
+/// it `sig` (TERM or INT): the signal is sure to come during the work, however fast or slow
+/// the machine, and not before it began.
+Interrupted interruptOnceStarted(const std::string& args, const std::string& sign, const std::string& sig) {
+    TempDir logs;
+    const std::string log = logs / "terminal", pid = logs / "pid", rc = logs / "rc";
+    const std::string inner = "echo $$ > " + pid + "; exec " + std::string(TOPOMATCH_CLI) + " " + args;
+    std::string quoted;
+    for (char c : inner) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    const std::string cmd = "script -qfec '" + quoted + "' " + log + " >/dev/null 2>&1 </dev/null & spid=$!; " +
+                            "for i in $(seq 2400); do grep -qF '" + sign + "' " + log +
+                            " 2>/dev/null && { echo started > " + (logs / "started") + "; break; }; sleep 0.05; done; " +
+                            "kill -" + sig + " $(cat " + pid + "); wait $spid; echo $? > " + rc;
+    REQUIRE(std::system(cmd.c_str()) == 0);
+    Interrupted r;
+    r.rc = testutil::readFile(rc);
+    r.terminal = testutil::readFile(log);
+    r.started = std::filesystem::exists(logs / "started");
+    return r;
+}
 } // namespace
 
 TEST_CASE("field and levels on the shipped torus report genus 1 and valid JSON") {
@@ -80,13 +115,14 @@ TEST_CASE("field and levels give the same numbers with 1 and 2 threads") {
 
 TEST_CASE("an interrupted run leaves no output and no temporary file") {
     TempDir dir;
-    // 8M voxels take seconds: interrupt during the work, well before the rename.
-    const std::string cmd = std::string(TOPOMATCH_CLI) + " field " + kData + "/sphere.off --voxels 8000000 -q -o " +
-                            (dir / "big.vdb") + " >/dev/null 2>&1 & pid=$!; sleep 1.5; kill -INT $pid; wait $pid; echo $? >" +
-                            (dir / "rc");
-    REQUIRE(std::system(cmd.c_str()) == 0);
-    CHECK(testutil::readFile(dir / "rc") == "130\n");
-    CHECK(dir.fileCount() == 1); // just the rc file
+    // 8M voxels take seconds to solve: interrupted once the solve is under way, well before
+    // the rename.
+    const Interrupted r = interruptOnceStarted(
+        "field " + kData + "/sphere.off --voxels 8000000 -o " + (dir / "big.vdb"), "solve ...", "INT");
+    CHECK(r.started);
+    CHECK(r.rc == "130\n");
+    CHECK(r.terminal.find("topomatch: interrupted; no partial output was left") != std::string::npos);
+    CHECK(dir.fileCount() == 0);
 }
 
 TEST_CASE("outer field through the CLI") {
@@ -246,17 +282,15 @@ TEST_CASE("an interrupted match leaves no map, no picture and no temporary file"
     std::filesystem::create_directories(dir / "cache");
     std::filesystem::create_directories(dir / "pics");
     const std::string args = " match " + kData + "/figure_glued.off " + kData + "/figure_free.off -o " + (dir / "m.txt") +
-                             " --voxels 400000 --outer-voxels 800000 --samples 40 -q --cache " + (dir / "cache") +
+                             " --voxels 400000 --outer-voxels 800000 --samples 40 --cache " + (dir / "cache") +
                              " --out-dir " + (dir / "pics");
-    // SIGTERM during the fields (about 10 s of work here), then SIGINT a second run.
-    TempDir logs;
+    // SIGTERM once the fields are being solved (about 10 s of work here), then SIGINT a second
+    // run (its fields are still not cached: the first left none).
     for (const char* sig : {"TERM", "INT"}) {
-        const std::string cmd = std::string(TOPOMATCH_CLI) + args + " >/dev/null 2>" + (logs / "err") +
-                                " & pid=$!; sleep 2; kill -" + sig + " $pid; wait $pid; echo $? >" + (dir / "rc");
-        REQUIRE(std::system(cmd.c_str()) == 0);
-        CHECK(testutil::readFile(dir / "rc") == (std::string(sig) == "TERM" ? "143\n" : "130\n"));
-        CHECK(testutil::readFile(logs / "err") == "topomatch: interrupted; no partial output was left\n");
-        std::filesystem::remove(dir / "rc");
+        const Interrupted r = interruptOnceStarted(args, "inner fields", sig);
+        CHECK(r.started);
+        CHECK(r.rc == (std::string(sig) == "TERM" ? "143\n" : "130\n"));
+        CHECK(r.terminal.find("topomatch: interrupted; no partial output was left") != std::string::npos);
         CHECK(dir.fileCount() == 2); // cache/ and pics/ only
         for (const auto& e : std::filesystem::recursive_directory_iterator(dir.path)) {
             const std::string name = e.path().filename().string();
@@ -427,4 +461,183 @@ TEST_CASE("eval refuses a map made for other meshes" * doctest::test_suite("slow
     r = runCli("eval --source " + s + " --target " + t + " --map " + (dir / "missing.txt") + " --gt identity", dir);
     CHECK(r.code == 2);
     CHECK(r.err.find("missing.txt: no such file") != std::string::npos);
+}
+
+TEST_CASE("levels --format writes every level in the format asked for, each read back with the genus its report gives") {
+    TempDir dir;
+    REQUIRE(runCli("field " + kData + "/torus.off --voxels 40000 -q -o " + (dir / "t.vdb"), dir).code == 0);
+    for (const std::string format : {"ply", "obj", "off"}) {
+        CAPTURE(format);
+        const std::string out = dir / format;
+        const auto r = runCli("levels " + (dir / "t.vdb") + " --step 0.25 -q --format " + format + " --out-dir " + out +
+                                  " --json " + (dir / (format + ".json")),
+                              dir);
+        REQUIRE(r.code == 0);
+        const auto j = readJson(dir / (format + ".json"));
+        REQUIRE(j["levels"].size() == 5);
+        int read = 0;
+        for (const auto& level : j["levels"]) {
+            char name[32];
+            std::snprintf(name, sizeof name, "level_%.3f.", level["t"].get<double>());
+            const std::string path = out + "/" + name + format;
+            REQUIRE(std::filesystem::exists(path));
+            if (level["vertices"].get<int>() == 0) continue;
+            const Mesh m = readMesh(path);
+            const Topology t = analyzeTopology(m);
+            CHECK(int(m.vertices.size()) == level["vertices"].get<int>());
+            CHECK(int(m.faces.size()) == level["faces"].get<int>());
+            CHECK(t.genus == level["genus"].get<int>());
+            ++read;
+        }
+        CHECK(read >= 3);
+        CHECK(j["levels"][0]["genus"] == 1); // the torus's own surface
+        const std::string head = testutil::readFile(out + "/level_0.000." + format).substr(0, 3);
+        CHECK(head == (format == "ply" ? "ply" : format == "off" ? "OFF" : "# t"));
+    }
+    CHECK(runCli("levels " + (dir / "t.vdb") + " -q --format stl --out-dir " + (dir / "stl"), dir).code == 2);
+    CHECK_FALSE(std::filesystem::exists(dir / "stl"));
+}
+
+TEST_CASE("batch --list prints the pairs a run or a shard would match, in order, and runs nothing") {
+    TempDir dir;
+    {
+        std::ofstream list(dir / "pairs.tsv");
+        for (const char* n : {"a", "b", "c", "d", "e"})
+            list << kData << "/torus.off " << kData << "/sphere.off pair-" << n << "\n";
+    }
+    const auto all = runCli("batch " + (dir / "pairs.tsv") + " --out-dir " + (dir / "out") + " --list", dir);
+    REQUIRE(all.code == 0);
+    CHECK(all.out == "pair-a\npair-b\npair-c\npair-d\npair-e\n");
+    std::string joined;
+    for (int i = 0; i < 2; ++i) {
+        const auto part = runCli("batch " + (dir / "pairs.tsv") + " --out-dir " + (dir / "out") + " --list --shard " +
+                                     std::to_string(i) + "/2",
+                                 dir);
+        REQUIRE(part.code == 0);
+        CHECK(!part.out.empty());
+        joined += part.out;
+    }
+    // The two parts hold every pair once.
+    std::vector<std::string> names;
+    std::istringstream in(joined);
+    for (std::string n; std::getline(in, n);) names.push_back(n);
+    std::sort(names.begin(), names.end());
+    CHECK(names == std::vector<std::string>{"pair-a", "pair-b", "pair-c", "pair-d", "pair-e"});
+    CHECK_FALSE(std::filesystem::exists(dir / "out")); // nothing run, nothing written
+}
+
+TEST_CASE("batch --pictures writes each pair's pictures and --eval-vertices scores that many vertices") {
+    TempDir dir;
+    const std::string mesh = kData + "/figure_free.off";
+    std::ofstream(dir / "pairs.tsv") << mesh << " " << mesh << " self identity\n";
+    const std::string common = " --side none --refine none --samples 30 -q --out-dir " + (dir / "out");
+    auto r = runCli("batch " + (dir / "pairs.tsv") + common + " --pictures --eval-vertices 100", dir);
+    REQUIRE(r.code == 0);
+    for (const char* f : {"source_colored.ply", "target_colored.ply", "matches.ply"}) {
+        CAPTURE(std::string(f));
+        const std::string path = dir / (std::string("out/self/") + f);
+        REQUIRE(std::filesystem::exists(path));
+        CHECK(readMesh(path).vertices.size() > 0);
+    }
+    const Mesh m = readMesh(mesh);
+    const std::size_t n = m.vertices.size(), k = (n + 99) / 100; // every k-th vertex, k = ⌈n / 100⌉
+    const auto rec = readJson(dir / "out/self.json");
+    CHECK(rec["scored_vertices"].get<std::size_t>() == (n + k - 1) / k);
+    CHECK(rec["scored_vertices"].get<std::size_t>() <= 100);
+    CHECK(rec["mean_error"].get<double>() < 1e-3); // a figure onto itself
+    // Without the cap, every vertex.
+    r = runCli("batch " + (dir / "pairs.tsv") + common + "2", dir);
+    REQUIRE(r.code == 0);
+    CHECK(readJson(dir / "out2/self.json")["scored_vertices"].get<std::size_t>() == n);
+    CHECK_FALSE(std::filesystem::exists(dir / "out2/self")); // no pictures unless asked
+}
+
+TEST_CASE("--distance biharmonic end to end: the report names it and the map finds a figure on itself") {
+    TempDir dir;
+    const std::string mesh = kData + "/figure_free.off";
+    const std::string common = " --side none --refine none --samples 40 -q --json ";
+    auto r = runCli("match " + mesh + " " + mesh + " -o " + (dir / "b.txt") + " --distance biharmonic" + common + (dir / "b.json"), dir);
+    REQUIRE(r.code == 0);
+    REQUIRE(runCli("match " + mesh + " " + mesh + " -o " + (dir / "g.txt") + common + (dir / "g.json"), dir).code == 0);
+    CHECK(readJson(dir / "b.json")["distance"] == "biharmonic");
+    CHECK(readJson(dir / "g.json")["distance"] == "geodesic");
+    CHECK(readJson(dir / "b.json")["options"].get<std::string>().find("distance=biharmonic") != std::string::npos);
+    CHECK(readJson(dir / "g.json")["options"].get<std::string>().find("distance=geodesic") != std::string::npos);
+    r = runCli("eval --source " + mesh + " --target " + mesh + " --map " + (dir / "b.txt") + " --gt identity --json " +
+                   (dir / "e.json"),
+               dir);
+    REQUIRE(r.code == 0);
+    // The figure is no isometry of itself but the identity (feet, nose and tail): the truth.
+    CHECK(readJson(dir / "e.json")["mean_error"].get<double>() < 0.01);
+}
+
+TEST_CASE("match --landmarks through the CLI: six landmark files decide between the figure and its mirror image" * doctest::test_suite("slow")) {
+    TempDir dir;
+    const Mesh figure = readMesh(kData + "/figure_free.off");
+    // The copy: turned a quarter about z and moved, its vertex order kept. The free figure is
+    // its own mirror image (x → −x sends each arm, leg and foot onto the other, the nose and
+    // tail onto themselves), so two maps fit equally: the identity and the mirror. Landmarks
+    // say which: the same six vertices on both sides (the identity), or each sent to the
+    // vertex nearest its mirror point (the mirror). Each run must follow its landmarks.
+    Mesh copy = figure;
+    for (auto& p : copy.vertices) p = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()) * p + Eigen::Vector3d(0.4, -0.3, 0.2);
+    writeMesh(dir / "copy.off", copy);
+    const auto nearest = [&](const Eigen::Vector3d& x) {
+        std::size_t best = 0;
+        for (std::size_t v = 0; v < figure.vertices.size(); ++v)
+            if ((figure.vertices[v] - x).squaredNorm() < (figure.vertices[best] - x).squaredNorm()) best = v;
+        return int(best);
+    };
+    const auto mirror = [](Eigen::Vector3d p) { return Eigen::Vector3d(-p.x(), p.y(), p.z()); };
+    // The head, the feet, the hands and a shoulder: the vertices nearest those points.
+    std::vector<int> marks;
+    for (const Eigen::Vector3d x : {Eigen::Vector3d(0, 0, 1.77), Eigen::Vector3d(-0.15, 0.31, 0), Eigen::Vector3d(0.15, 0.31, 0),
+                                    Eigen::Vector3d(-0.55, 0, 0.63), Eigen::Vector3d(0.55, 0, 0.63), Eigen::Vector3d(-0.25, 0, 1.5)})
+        marks.push_back(nearest(x));
+    const std::string mesh = kData + "/figure_free.off";
+    for (const bool mirrored : {false, true}) {
+        CAPTURE(mirrored);
+        const std::string tag = mirrored ? "mirror" : "same";
+        std::ofstream a(dir / (tag + "-a.txt")), b(dir / (tag + "-b.txt"));
+        for (int v : marks) {
+            a << v << "\n";
+            b << (mirrored ? nearest(mirror(figure.vertices[std::size_t(v)])) : v) << "\n";
+        }
+        a.close();
+        b.close();
+        const auto r = runCli("match " + mesh + " " + (dir / "copy.off") + " -o " + (dir / (tag + ".txt")) + " --landmarks " +
+                                  (dir / (tag + "-a.txt")) + "," + (dir / (tag + "-b.txt")) + " -q --json " + (dir / (tag + ".json")),
+                              dir);
+        REQUIRE(r.code == 0);
+        const auto m = readJson(dir / (tag + ".json"));
+        CHECK(m["side"] == "none"); // both genus 0: matched as they are
+        CHECK(m["options"].get<std::string>().find("landmarks=6:") != std::string::npos);
+        // Where each vertex lands, against where its landmarks say it should (the vertex itself
+        // or its mirror partner, on the copy) and where the other landmarks would have sent it:
+        // mean distances, in units of the figure's 1.8 height. The refinement's alignments are
+        // rotations with a smooth deformation, which reach a mirror image only roughly (the
+        // identity to 0.001, the mirror to about 0.15), but each run must be nearer the map
+        // its landmarks name than the other by far.
+        std::vector<int> map(figure.vertices.size(), -1);
+        std::istringstream in(testutil::readFile(dir / (tag + ".txt")));
+        for (std::string line; std::getline(in, line);) {
+            if (line.empty() || line[0] == '#') continue;
+            int s = 0, t = 0;
+            std::istringstream(line) >> s >> t;
+            map[std::size_t(s)] = t;
+        }
+        double own = 0.0, other = 0.0;
+        for (std::size_t v = 0; v < figure.vertices.size(); ++v) {
+            REQUIRE(map[v] >= 0);
+            const std::size_t self = v, partner = std::size_t(nearest(mirror(figure.vertices[v])));
+            const Eigen::Vector3d& image = copy.vertices[std::size_t(map[v])];
+            own += (image - copy.vertices[mirrored ? partner : self]).norm();
+            other += (image - copy.vertices[mirrored ? self : partner]).norm();
+        }
+        own /= double(figure.vertices.size());
+        other /= double(figure.vertices.size());
+        MESSAGE(tag << ": mean distance from the landmarks' map " << own << ", from the other " << other);
+        CHECK(own < 0.5 * other);
+        if (!mirrored) CHECK(own < 0.01);
+    }
 }
