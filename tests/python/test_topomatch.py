@@ -157,18 +157,38 @@ def test_arrays_that_are_no_mesh_raise_value_error(V, F, says):
         assert says in str(e.value)
 
 
-def test_callbacks_from_worker_threads_and_their_exceptions():
+def test_callbacks_run_on_the_calling_thread_or_a_worker_and_their_exceptions_stop_the_call():
+    # The call is made from a Python thread of its own while the main thread waits in join():
+    # a callback that ran on the main thread (or any other Python thread) would be a bug. Each
+    # callback runs on the calling thread or on a worker that took the GIL; the exception of
+    # the one at iteration 3 ends the solve there and reaches the caller.
     V, F = mesh("torus.off")
-    seen = set()
+    calls = []
 
     def progress(stage, iteration, residual):
-        seen.add(threading.get_ident())
+        calls.append((threading.get_ident(), stage, iteration))
         if stage == "solve" and iteration >= 3:
             raise RuntimeError("stop at iteration 3")
 
-    with pytest.raises(RuntimeError, match="stop at iteration 3"):
-        topomatch.field(V, F, voxels=40000, progress=progress)
-    assert seen
+    raised = []
+
+    def run():
+        try:
+            topomatch.field(V, F, voxels=40000, progress=progress)
+        except RuntimeError as e:
+            raised.append(str(e))
+
+    caller = threading.Thread(target=run)
+    caller.start()
+    others = {t.ident for t in threading.enumerate() if t is not caller}
+    caller.join()
+    assert raised == ["stop at iteration 3"]
+    assert calls
+    for ident, stage, iteration in calls:
+        assert ident == caller.ident or ident not in others, (stage, iteration)
+    assert threading.main_thread().ident in others
+    solves = [i for _, stage, i in calls if stage == "solve"]
+    assert solves[-1] == 3 and calls[-1][1] == "solve"  # nothing was called after the exception
 
 
 def test_the_gil_is_released_during_a_match():
@@ -208,3 +228,37 @@ def test_ctrl_c_interrupts_a_long_match():
     p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120,
                        env=dict(os.environ))
     assert p.stdout.strip() == "interrupted", p.stderr
+
+
+def test_eval_agrees_with_the_independent_dijkstra_check(tmp_path):
+    # tools/check_eval.py scores a map by Dijkstra on the target's edge graph in plain Python,
+    # sharing no code with `topomatch eval` (fast marching). A map that sends each vertex of the
+    # figure to the vertex nearest its point moved by 0.06 has a known, non-zero error; the
+    # edge graph's zig-zag paths overestimate geodesics by a few percent, never underestimate
+    # them (the check's docstring allows 15 %).
+    path = os.path.join(DATA, "figure_free.off")
+    V, F = topomatch.read_mesh(path)
+    moved = V + np.array([0.06, 0.0, 0.03])
+    image = np.empty(len(V), dtype=np.int64)
+    for start in range(0, len(V), 500):
+        d = ((moved[start:start + 500, None, :] - V[None, :, :]) ** 2).sum(axis=2)
+        image[start:start + 500] = d.argmin(axis=1)
+    with open(tmp_path / "map.txt", "w") as f:
+        f.writelines(f"{v} {w}\n" for v, w in enumerate(image))
+    marks = range(0, len(V), 50)
+    for name in ("a.vts", "b.vts"):
+        (tmp_path / name).write_text("".join(f"{v + 1}\n" for v in marks))
+    e = subprocess.run([CLI, "eval", "--source", path, "--target", path, "--map", str(tmp_path / "map.txt"),
+                        "--gt", f"vts:{tmp_path / 'a.vts'},{tmp_path / 'b.vts'}", "--json", str(tmp_path / "e.json")],
+                       capture_output=True, text=True)
+    assert e.returncode == 0, e.stderr
+    fast = json.load(open(tmp_path / "e.json"))["mean_error"]
+    check = subprocess.run([sys.executable, os.path.join(os.path.dirname(__file__), "..", "..", "tools", "check_eval.py"),
+                            path, path, str(tmp_path / "map.txt"), str(tmp_path / "a.vts"), str(tmp_path / "b.vts")],
+                           capture_output=True, text=True)
+    assert check.returncode == 0, check.stderr
+    words = check.stdout.split()
+    assert words[:2] == ["pairs", str(len(marks)) + ","], check.stdout
+    dijkstra = float(words[words.index("error") + 1])
+    assert fast > 0.01
+    assert fast * 0.99 <= dijkstra <= fast * 1.15, (fast, dijkstra)
