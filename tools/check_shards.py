@@ -64,11 +64,11 @@ def main():
             want = expected.get(name, "ok")
             if got != want:
                 problems.append(f"{label}: pair {name} ended '{got}', expected '{want}'")
-            if want == "ok":
+            if want == "ok" and got == "ok":
                 for suffix in (".txt", ".sparse.txt"):
                     folder = a.sharded if label == "merged" else a.one
                     if not os.path.exists(os.path.join(folder, name + suffix)):
-                        problems.append(f"{label}: pair {name} is ok but has no {name}{suffix}")
+                        problems.append(f"{label}: pair {name} ended ok but has no {name}{suffix}")
         for name in expected:
             if name not in seen:
                 problems.append(f"{label}: expected pair {name} is not in summary.tsv")

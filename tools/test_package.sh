@@ -20,7 +20,8 @@ cmake --build "$work/b" > "$work/build.log" || { cat "$work/build.log"; exit 1; 
 # of 0); -H lists every header it opened, on stderr.
 printf '#include <topomatch/method.h>\n#include <topomatch/batch.h>\n' |
   c++ -std=c++17 -fsyntax-only -H -x c++ -I "$work/prefix/include" -I /usr/include/eigen3 - 2> "$work/headers.log" ||
-  { cat "$work/headers.log" >&2; echo "test_package: method.h and batch.h do not compile from the install" >&2; exit 1; }
+  { grep -v '^\.\+ ' "$work/headers.log" | head -20 >&2 # the errors, without -H's list of headers
+    echo "test_package: method.h and batch.h do not compile from the install" >&2; exit 1; }
 grep -q 'topomatch/method.h' "$work/headers.log" ||
   { echo "test_package: the compiler listed no header (-H gave no list): cannot check OpenVDB's absence" >&2; exit 1; }
 includes=$(grep -c 'openvdb/' "$work/headers.log" || true) # grep -c prints 0 and exits 1 on no match
