@@ -759,12 +759,27 @@ private:
                 solveOuter();
             else
                 for (auto& v : outerVoxels_) v.reset(); // not kept for the advice's rare solve
-            const bool solved = !outer_.first.levels.empty();
-            const SideChoice c =
-                chooseSide(inner_.first.levels, inner_.second.levels, solved ? outer_.first.levels : std::vector{sz},
-                           solved ? outer_.second.levels : std::vector{tz}, options_.levels.policy, minVertices_);
+            // The rule on the tables as they are, the inner ones grown until settled; then once
+            // more on the grown tables (the reason names the levels seen), and where deflation
+            // found nothing over the whole sweep, with the outer fields solved if they were not:
+            // inflation is used when it makes the shapes comparable. Nothing is solved twice.
+            const auto choose = [&](bool innerSwept) {
+                const bool solved = !outer_.first.levels.empty();
+                SideChoice c = chooseSide(inner_.first.levels, inner_.second.levels,
+                                          solved ? outer_.first.levels : std::vector{sz},
+                                          solved ? outer_.second.levels : std::vector{tz}, options_.levels.policy,
+                                          minVertices_, innerSwept);
+                if (!solved) c.reason += " (the outer fields are not solved: inflation cannot win)";
+                return c;
+            };
+            SideChoice c = choose(false);
+            if (c.side == Side::Inner) {
+                const LevelPair p = settle(Side::Inner, inner_);
+                if (!p.found && outer_.first.levels.empty()) solveOuter();
+                c = choose(!p.found);
+            }
             side = c.side;
-            r_.side_reason = c.reason + (solved ? "" : " (the outer fields are not solved: inflation cannot win)");
+            r_.side_reason = c.reason;
             chosen_ = side == Side::Inner ? &inner_ : &outer_;
             r_.levels = settle(side, *chosen_);
         } else {

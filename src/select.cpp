@@ -4,6 +4,7 @@
 #include "topomatch/io.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <tuple>
 
 namespace topomatch {
@@ -60,9 +61,26 @@ LevelPair selectLevels(const std::vector<LevelInfo>& source, const std::vector<L
 
 bool outerSideMayWin(int gs, int gt) { return gs != gt && std::max(gs, gt) > 0; }
 
+std::string handlesOpening(const std::vector<LevelInfo>& source, const std::vector<LevelInfo>& target,
+                           std::size_t minVertices) {
+    std::string seen;
+    for (const auto* levels : {&source, &target}) {
+        const int zero = genusAtZero(*levels);
+        for (const LevelInfo& l : *levels)
+            if (zero > 0 && l.manifold && l.vertices >= minVertices && l.genus < zero) {
+                char buf[160];
+                std::snprintf(buf, sizeof buf, "the %s's inner levels go from genus %d at t = 0 to genus %d at t = %.2f",
+                              levels == &source ? "source" : "target", zero, l.genus, l.t);
+                seen += (seen.empty() ? "" : " and ") + std::string(buf);
+                break;
+            }
+    }
+    return seen;
+}
+
 SideChoice chooseSide(const std::vector<LevelInfo>& sourceInner, const std::vector<LevelInfo>& targetInner,
                       const std::vector<LevelInfo>& sourceOuter, const std::vector<LevelInfo>& targetOuter,
-                      LevelPolicy policy, std::size_t minVertices) {
+                      LevelPolicy policy, std::size_t minVertices, bool innerSwept) {
     SideChoice c;
     const int gs = genusAtZero(sourceOuter), gt = genusAtZero(targetOuter);
     const int hi = std::max(gs, gt);
@@ -72,6 +90,11 @@ SideChoice chooseSide(const std::vector<LevelInfo>& sourceInner, const std::vect
                              g(genusAtZero(targetInner)) + " (target), the outer fields " +
                              (gs == gt ? g(gs) + " on both" : g(gs) + " and " + g(gt));
     const LevelPair outer = selectLevels(sourceOuter, targetOuter, Side::Outer, policy, minVertices);
+    const auto at = [](const LevelPair& p) {
+        char buf[80];
+        std::snprintf(buf, sizeof buf, "genus %d at t = %.2f", p.genus, p.source_t);
+        return std::string(buf);
+    };
     if (outerSideMayWin(gs, gt) && outer.found && outer.genus == hi) {
         c.side = Side::Outer;
         c.levels = outer;
@@ -81,11 +104,26 @@ SideChoice chooseSide(const std::vector<LevelInfo>& sourceInner, const std::vect
     }
     c.side = Side::Inner;
     c.levels = selectLevels(sourceInner, targetInner, Side::Inner, policy, minVertices);
+    if (!c.levels.found && innerSwept && outer.found) {
+        // Deflation, the side the rule prefers, never makes the shapes comparable; inflation does.
+        c.side = Side::Outer;
+        c.levels = outer;
+        c.reason = seen + "; deflation never brings both shapes to one genus at " +
+                   (policy == LevelPolicy::Same ? "one t" : "any levels") +
+                   (outer.source == 0 && outer.target == 0
+                        ? ", and the outer fields' surfaces at t = 0 have one genus (" + std::to_string(outer.genus) + ")"
+                        : ", inflation does (" + at(outer) + "): inflated instead");
+        return c;
+    }
+    // "glued" only where the inner levels show it: a handle that opens as the shape deflates.
+    const std::string opening = handlesOpening(sourceInner, targetInner, minVertices);
+    const std::string deflate = opening.empty() ? "deflation (no level swept shows a handle opening)"
+                                                : "deflation separates glued parts (" + opening + ")";
     if (gs == gt)
-        c.reason = seen + ", so no cut is to be rejoined: deflation separates glued parts";
+        c.reason = seen + ", so no cut is to be rejoined: " + deflate;
     else
         c.reason = seen + "; inflation does not bring both shapes to genus " + std::to_string(hi) +
-                   ", the higher of the outer fields', so deflation separates glued parts";
+                   ", the higher of the outer fields', so " + deflate;
     return c;
 }
 

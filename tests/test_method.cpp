@@ -43,7 +43,7 @@ void checkMap(const MethodResult& r, const Mesh& a, const Mesh& b) {
 
 } // namespace
 
-TEST_CASE("glued hands: deflation frees the arms at the first level of genus 0, and the arms keep their side") {
+TEST_CASE("glued hands: deflation frees the arms at the first level of genus 0 and the arms keep their side") {
     const Mesh glued = readMesh(kData + "/figure_glued.off"), free = readMesh(kData + "/figure_free.off");
     const MethodResult r = matchShapes(glued, free, small());
     REQUIRE(r.found);
@@ -206,17 +206,28 @@ TEST_CASE("a ring cut open: inflation rejoins it, and rings of equal genus are m
     CHECK(same.side == "none");
     CHECK(same.levels.genus == 1);
     // Voxels coarser than the gap close the C on the outer side at t = 0: genus 1 on both, so
-    // inflation cannot win and deflation finds nothing (the ring's hole stays). The outer
-    // fields, not needed for the choice, are solved for the advice, which names their level.
+    // the rule prefers deflation, which finds nothing (the ring's hole stays). The outer
+    // fields, not needed for the choice, are then solved once, and inflation, which makes the
+    // shapes comparable, is used instead, with a reason that says so (and no "glued": no
+    // inner level showed a handle opening).
     o.fields.outer_voxels = 2000;
     const MethodResult closed = matchShapes(c, ring, o);
-    CHECK_FALSE(closed.found);
-    CHECK(closed.side == "inner");
+    REQUIRE(closed.found);
+    CHECK(closed.side == "outer");
+    CHECK(closed.levels.genus == 1);
     CHECK(closed.outer_genus_at_zero.source == 1);
     CHECK(closed.outer_genus_at_zero.target == 1);
-    CHECK(closed.sweeps.size() == 4);
-    MESSAGE(closed.suggestion);
-    CHECK(closed.suggestion.find("--side outer finds genus 1") != std::string::npos);
+    CHECK(closed.sweeps.size() == 4); // each field solved once
+    MESSAGE(closed.side_reason);
+    CHECK(closed.side_reason.find("deflation never brings both shapes to one genus at one t, and the outer fields' surfaces at t = 0 have one genus (1)") != std::string::npos);
+    CHECK(closed.side_reason.find("glued") == std::string::npos);
+    checkMap(closed, c, ring);
+    // Forced inner, the same shapes: no levels, and the advice names the outer side's level.
+    o.side = SideMode::Inner;
+    const MethodResult innerOnly = matchShapes(c, ring, o);
+    CHECK_FALSE(innerOnly.found);
+    MESSAGE(innerOnly.suggestion);
+    CHECK(innerOnly.suggestion.find("--side outer may") != std::string::npos);
     CHECK(parseSideMode("outer") == SideMode::Outer);
     CHECK_THROWS_AS(parseSideMode("sideways"), InputError);
 }

@@ -313,7 +313,7 @@ TEST_CASE("the other direction: one alignment per anchor fade and the closest fi
     }
 }
 
-TEST_CASE("the choice among finalists: the closest fit of any finalist in either direction, ties to the start listed first") {
+TEST_CASE("the choice among finalists: the closest fit of any finalist in either direction with ties to the start listed first") {
     // Finalist 0 (start 0) has the closest forward fit; finalist 1 (start 3) has the closest fit
     // of all, reversed: it wins, and its reverse gives the map.
     FinalistChoice c = chooseFinalist({0.020, 0.025}, {{0.022}, {0.018}}, {0, 3});

@@ -107,6 +107,51 @@ TEST_CASE("--side auto: inflate when a cut part rejoins, deflate glued parts") {
     c = chooseSide(table({2, 0}), table({0, 0}), table({0, 0}), table({0, 0}));
     CHECK(c.side == Side::Inner);
     CHECK(c.reason.find("no cut") != std::string::npos);
+    CHECK(c.reason.find("deflation separates glued parts (the source's inner levels go from genus 2 at t = 0 to genus 0 at t = 0.01)") !=
+          std::string::npos);
+}
+
+TEST_CASE("--side auto: where deflation never makes the shapes comparable and inflation does it inflates") {
+    // A ring against a ball: the ring keeps its hole while it deflates; inflated, it fills in
+    // at t = 0.02, where both are balls.
+    const auto ringInner = table({1, 1, 1, 1}), ballInner = table({0, 0, 0, 0});
+    const auto ringOuter = table({1, 1, 0, 0}), ballOuter = table({0, 0, 0, 0});
+    // Before the inner sweep is known to the end, deflation stays chosen (its tables may grow).
+    SideChoice c = chooseSide(ringInner, ballInner, ringOuter, ballOuter, LevelPolicy::Same, 0, false);
+    CHECK(c.side == Side::Inner);
+    CHECK_FALSE(c.levels.found);
+    CHECK(c.reason.find("glued") == std::string::npos); // no handle opens: no glue is claimed
+    CHECK(c.reason.find("no level swept shows a handle opening") != std::string::npos);
+    // Swept to the end: inflation, with what was seen.
+    c = chooseSide(ringInner, ballInner, ringOuter, ballOuter, LevelPolicy::Same, 0, true);
+    CHECK(c.side == Side::Outer);
+    REQUIRE(c.levels.found);
+    CHECK(c.levels.genus == 0);
+    CHECK(c.levels.source == 2);
+    CHECK(c.reason.find("deflation never brings both shapes to one genus at one t, inflation does (genus 0 at t = 0.02)") !=
+          std::string::npos);
+    CHECK(c.reason.find("glued") == std::string::npos);
+    // The outer surfaces at t = 0 already of one genus: said so (the caller matches them as they are).
+    c = chooseSide(ringInner, ballInner, table({0, 0}), ballOuter, LevelPolicy::Same, 0, true);
+    CHECK(c.side == Side::Outer);
+    CHECK(c.levels.source == 0);
+    CHECK(c.reason.find("the outer fields' surfaces at t = 0 have one genus (0)") != std::string::npos);
+    // Neither side comparable: deflation, not found (the caller gives the advice).
+    c = chooseSide(ringInner, ballInner, table({1, 1, 1}), ballOuter, LevelPolicy::Same, 0, true);
+    CHECK(c.side == Side::Inner);
+    CHECK_FALSE(c.levels.found);
+    // Where deflation does find comparable levels, the fallback changes nothing.
+    c = chooseSide(table({2, 1, 0}), ballInner, table({2, 2, 0}), ballOuter, LevelPolicy::Same, 0, true);
+    CHECK(c.side == Side::Inner);
+    CHECK(c.levels.source == 2);
+}
+
+TEST_CASE("handles opening: a handle that deflation opens per shape or none") {
+    CHECK(handlesOpening(table({1, 1, 1}), table({0, 0})).empty());
+    CHECK(handlesOpening(table({2, 2, 1}), table({0})) == "the source's inner levels go from genus 2 at t = 0 to genus 1 at t = 0.02");
+    CHECK(handlesOpening(table({0}), table({1, 0})) == "the target's inner levels go from genus 1 at t = 0 to genus 0 at t = 0.01");
+    CHECK(handlesOpening(table({-1, 0}), table({0})).empty()); // no closed surface at t = 0: no genus to lose
+    CHECK(handlesOpening(table({1, -1, 0}), table({0})).find("genus 0 at t = 0.02") != std::string::npos); // manifold levels only
 }
 
 TEST_CASE("genus at t = 0 and shapes matched as they are") {
@@ -118,7 +163,7 @@ TEST_CASE("genus at t = 0 and shapes matched as they are") {
     CHECK_FALSE(equalGenusAtZero(table({-1}), table({-1})));
 }
 
-TEST_CASE("consensus: the selected level stands unless it is the odd one out, then the one that disagrees least") {
+TEST_CASE("consensus: the selected level stands unless it is the odd one out and then the one that disagrees least wins") {
     // No other level to compare with: the selected one.
     CHECK(consensusLevel({}) == 0);
     CHECK(consensusLevel({0.7}) == 0);

@@ -106,7 +106,7 @@ row 2 0 "match: -o a folder" match in/ball.off in/ring.off -o out
 row 2 0 "match: --out-dir is a file" match in/ball.off in/ring.off -o out/m.txt --out-dir in/ball.off
 row 2 0 "match: --cache is a file" match in/ball.off in/ring.off -o out/m.txt --cache in/ball.off
 row 1 1 "match: no comparable levels (the report is written)" match in/ball.off in/ring.off -o out/m.txt \
-  --voxels 20000 --outer-voxels 40000 --json out/report.json
+  --side inner --voxels 20000 --json out/report.json
 row 1 0 "match: no comparable levels, --side inner" match in/ball.off in/ring.off -o out/m.txt --side inner --voxels 20000
 row 2 0 "match: bad source" match in/nan.off "$data/torus.off" -o out/m.txt
 row 2 0 "match: --landmarks, a missing file" match in/ring.off in/ring2.off -o out/m.txt --landmarks in/nosuch.txt,in/l3.txt

@@ -38,10 +38,9 @@ for p in "${pids[@]}"; do wait "$p" || status=$((status == 0 ? $? : status)); do
 [ "$status" -le 1 ] || { echo "test_shards: a shard failed with exit $status" >&2; exit 1; }
 # The pairs that end otherwise than ok, with their status; every other pair must succeed, and the
 # merge and the one-process batch exit 1 exactly when some pair is listed here.
-# Today --side auto stops at the inner side for the torus and the double torus, whose inner
-# levels never reach one genus at one t (--side outer finds them comparable): a known gap of
-# the auto rule, listed here so that a change of it shows.
-expect=(--expect "torus-double=no comparable levels" --expect "double-torus=no comparable levels")
+# None today: the torus and the double torus, which deflation never makes comparable, are
+# inflated (each like: --expect "torus-double=no comparable levels").
+expect=()
 want=$(( ${#expect[@]} > 0 ? 1 : 0 )) # the exit code of a batch with those pairs
 code=0
 "$tm" batch "$work/pairs.tsv" --out-dir "$work/shards" --merge "${opts[@]}" || code=$?

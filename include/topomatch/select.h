@@ -14,7 +14,8 @@
 //
 // chooseSide() is the rule of `--side auto`, in one sentence: inflate when inflation brings
 // both shapes to the higher of their genera at t = 0 (a cut part rejoins while the intact
-// shape keeps its handle), otherwise deflate (glued parts come apart). Shapes whose surfaces
+// shape keeps its handle), otherwise deflate (glued parts come apart), unless deflation never
+// makes the shapes comparable and inflation does (a ring against a ball). Shapes whose surfaces
 // at t = 0 already have equal genus are matched as they are (equalGenusAtZero()). Inflation
 // can win only where the outer surfaces at t = 0 differ in genus, the higher above 0
 // (outerSideMayWin()); those surfaces are the voxelizations' (surfaceLevel()), so elsewhere
@@ -66,10 +67,20 @@ struct SideChoice {
 bool outerSideMayWin(int sourceOuterGenusAtZero, int targetOuterGenusAtZero);
 
 /// The `--side auto` rule (see above) from the sweeps of both shapes on both sides (the outer
-/// tables may hold level 0 alone where !outerSideMayWin()).
+/// tables may hold level 0 alone where !outerSideMayWin()). When deflation is chosen but the
+/// inner tables, swept to the end (`innerSwept`), hold no comparable levels, and the outer
+/// ones do, inflation is used instead: the rule's preferred side gives no map, the other does.
+/// The reason says "glued" only where the inner levels show a handle opening (handlesOpening()).
 SideChoice chooseSide(const std::vector<LevelInfo>& sourceInner, const std::vector<LevelInfo>& targetInner,
                       const std::vector<LevelInfo>& sourceOuter, const std::vector<LevelInfo>& targetOuter,
-                      LevelPolicy policy = LevelPolicy::Same, std::size_t minVertices = 0);
+                      LevelPolicy policy = LevelPolicy::Same, std::size_t minVertices = 0, bool innerSwept = true);
+
+/// Where deflation opens a handle: for each shape whose surface at t = 0 has genus above 0, the
+/// first inner level (a closed manifold of at least minVertices vertices) of lower genus, as
+/// "the source's inner levels go from genus 2 at t = 0 to genus 0 at t = 0.61"; empty when
+/// neither shape shows one (a ring that keeps its hole, a ball).
+std::string handlesOpening(const std::vector<LevelInfo>& source, const std::vector<LevelInfo>& target,
+                           std::size_t minVertices = 0);
 
 /// The rule of `--level-choice consensus`, from each candidate level's disagreement with the
 /// others' maps (`spread[0]`: the selected level's, then the deeper ones): the selected level
