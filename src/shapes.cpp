@@ -6,6 +6,7 @@
 #include <tbb/parallel_for.h>
 
 #include <cmath>
+#include <limits>
 #include <map>
 
 namespace topomatch {
@@ -144,6 +145,46 @@ FigurePart figurePartOf(const Eigen::Vector3d& p, const std::vector<Capsule>& ca
         if (d < bestD) bestD = d, best = k;
     }
     return FigurePart(best);
+}
+
+std::vector<int> figureCorrespondence(const Mesh& from, bool fromGlued, const Mesh& to, bool toGlued, bool mirrored) {
+    using V = Eigen::Vector3d;
+    const auto ca = figureCapsules(fromGlued), cb = figureCapsules(toGlued);
+    // A capsule's axis and a frame across it: y made perpendicular to the axis (x where the
+    // axis runs along y).
+    struct Frame {
+        V a, d, u, w;
+        double length;
+    };
+    const auto frame = [](const Capsule& c) {
+        Frame f;
+        f.a = c.a;
+        f.length = (c.b - c.a).norm();
+        f.d = (c.b - c.a) / std::max(f.length, 1e-12);
+        const V ref = std::abs(f.d.y()) < 0.9 ? V::UnitY() : V::UnitX();
+        f.u = (ref - ref.dot(f.d) * f.d).normalized();
+        f.w = f.d.cross(f.u);
+        return f;
+    };
+    std::vector<int> out(from.vertices.size());
+    for (std::size_t v = 0; v < from.vertices.size(); ++v) {
+        const V& p = from.vertices[v];
+        const std::size_t k = std::size_t(figurePartOf(p, ca));
+        const Frame fa = frame(ca[k]), fb = frame(cb[k]);
+        const double t = (p - fa.a).dot(fa.d);
+        const V across = p - fa.a - t * fa.d;
+        const double tb = t <= 0.0 ? t : t >= fa.length ? fb.length + (t - fa.length) : t * fb.length / fa.length;
+        V q = fb.a + tb * fb.d + across.dot(fa.u) * fb.u + across.dot(fa.w) * fb.w;
+        if (mirrored) q.x() = -q.x();
+        std::size_t best = 0;
+        double bestD = std::numeric_limits<double>::infinity();
+        for (std::size_t w = 0; w < to.vertices.size(); ++w) {
+            const double d = (to.vertices[w] - q).squaredNorm();
+            if (d < bestD) bestD = d, best = w;
+        }
+        out[v] = int(best);
+    }
+    return out;
 }
 
 FigurePart mirroredPart(FigurePart part) {

@@ -1,11 +1,14 @@
-// Topology of meshes: manifold tests, genus, components, hole capping.
+// Topology of meshes: manifold tests, genus, components, hole capping; the figures' ground truth.
 #include "topomatch/mesh.h"
+#include "topomatch/io.h"
 #include "topomatch/shapes.h"
 
 #include <doctest/doctest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <string>
 
 using namespace topomatch;
 
@@ -136,4 +139,49 @@ TEST_CASE("capping holes closes an open mesh with consistent orientation") {
     const double k = 0.2;
     CHECK(signedVolume(m) == doctest::Approx(closedVolume - M_PI * k * k * (3 - k) / 3).epsilon(0.01));
     CHECK(capHoles(m) == 0);
+}
+
+TEST_CASE("the figures' ground truth by construction: the identity on one figure and parts kept from glued to free and the shipped files") {
+    const std::string data = TOPOMATCH_DATA_DIR;
+    const Mesh glued = readMesh(data + "/figure_glued.off"), free = readMesh(data + "/figure_free.off");
+    // A figure onto itself: every vertex is its own image, or a vertex at its very place (the
+    // mesher leaves a few such pairs, 16 of 7054 vertices here).
+    const std::vector<int> self = figureCorrespondence(free, false, free, false);
+    std::size_t fixed = 0;
+    for (std::size_t v = 0; v < self.size(); ++v) {
+        fixed += self[v] == int(v);
+        CHECK((free.vertices[std::size_t(self[v])] - free.vertices[v]).norm() < 1e-12);
+    }
+    CHECK(double(fixed) > 0.99 * double(free.vertices.size()));
+    // Glued to free: each image on the same part as its vertex (but where parts meet), and the
+    // mirrored truth on the mirror part; the images spread over the whole free figure.
+    const auto parts = [](bool glued) { return figureCapsules(glued); };
+    for (const bool mirrored : {false, true}) {
+        CAPTURE(mirrored);
+        const std::vector<int> image = figureCorrespondence(glued, true, free, false, mirrored);
+        REQUIRE(image.size() == glued.vertices.size());
+        std::size_t same = 0;
+        std::vector<char> hit(free.vertices.size(), 0);
+        for (std::size_t v = 0; v < image.size(); ++v) {
+            const FigurePart a = figurePartOf(glued.vertices[v], parts(true));
+            const FigurePart b = figurePartOf(free.vertices[std::size_t(image[v])], parts(false));
+            same += (mirrored ? mirroredPart(a) : a) == b;
+            hit[std::size_t(image[v])] = 1;
+        }
+        MESSAGE("on the same part: " << same << " of " << image.size());
+        CHECK(double(same) > 0.97 * double(image.size()));
+        CHECK(double(std::count(hit.begin(), hit.end(), 1)) > 0.6 * double(free.vertices.size()));
+    }
+    // The files in data/ (make_shapes writes them) hold exactly this truth, 1-based.
+    const auto vts = [](const std::string& path) {
+        std::vector<int> out;
+        std::ifstream in(path);
+        for (int v; in >> v;) out.push_back(v - 1);
+        return out;
+    };
+    std::vector<int> all(glued.vertices.size());
+    for (std::size_t v = 0; v < all.size(); ++v) all[v] = int(v);
+    CHECK(vts(data + "/figure_glued.vts") == all);
+    CHECK(vts(data + "/figure_free.vts") == figureCorrespondence(glued, true, free, false));
+    CHECK(vts(data + "/figure_free.sym.vts") == figureCorrespondence(glued, true, free, false, true));
 }

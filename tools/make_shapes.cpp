@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 using namespace topomatch;
 
@@ -36,8 +37,23 @@ int main(int argc, char** argv) {
         writeMesh(dir + "/torus.off", makeTorus(1.0, 0.35, 64, 32));
         writeMesh(dir + "/double_torus.off", makeDoubleTorus(1.0, 0.35, 0.06));
         // The capsule figure with its hands glued to its hips (genus 2), and with its arms free.
-        writeMesh(dir + "/figure_glued.off", makeCapsuleUnion(figureCapsules(true), 0.025));
-        writeMesh(dir + "/figure_free.off", makeCapsuleUnion(figureCapsules(false), 0.025));
+        const Mesh glued = makeCapsuleUnion(figureCapsules(true), 0.025);
+        const Mesh free = makeCapsuleUnion(figureCapsules(false), 0.025);
+        writeMesh(dir + "/figure_glued.off", glued);
+        writeMesh(dir + "/figure_free.off", free);
+        // The demo pair's ground truth by construction (eval --gt vts:figure_glued.vts,figure_free.vts):
+        // every vertex of the glued figure (1-based, as .vts files are), its vertex on the free
+        // one, and beside it the mirrored truth (left and right swapped).
+        const auto vts = [&](const std::string& path, const std::vector<int>& vertices) {
+            std::string text;
+            for (int v : vertices) text += std::to_string(v + 1) + "\n";
+            writeTextFile(path, text);
+        };
+        std::vector<int> all(glued.vertices.size());
+        for (std::size_t v = 0; v < all.size(); ++v) all[v] = int(v);
+        vts(dir + "/figure_glued.vts", all);
+        vts(dir + "/figure_free.vts", figureCorrespondence(glued, true, free, false));
+        vts(dir + "/figure_free.sym.vts", figureCorrespondence(glued, true, free, false, true));
     } catch (const std::exception& e) {
         std::fprintf(stderr, "make_shapes: %s\n", e.what());
         return 1;

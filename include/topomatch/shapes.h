@@ -41,6 +41,15 @@ FigurePart figurePartOf(const Eigen::Vector3d& p, const std::vector<Capsule>& ca
 /// The figure's mirror partner of a part (left ↔ right).
 FigurePart mirroredPart(FigurePart part);
 
+/// The figure's ground truth by construction: for each vertex of `from` (a figure, glued or
+/// not), the vertex of `to` at the same place on the same capsule: the capsule its point lies
+/// on (figurePartOf()), its distance along the capsule's axis (scaled to the other capsule's
+/// length; on the end caps the distance beyond the end is kept) and its offset across the
+/// axis, in a frame whose first direction is the figure's y (its x for the feet and nose,
+/// which point along y). mirrored: the vertex nearest that point's mirror image x → −x (the
+/// figures are their own mirror images: left and right swapped).
+std::vector<int> figureCorrespondence(const Mesh& from, bool fromGlued, const Mesh& to, bool toGlued, bool mirrored = false);
+
 /// Surface of the union of capsules, meshed from its signed distance at spacing `h`.
 Mesh makeCapsuleUnion(const std::vector<Capsule>& capsules, double h);
 
