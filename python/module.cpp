@@ -387,7 +387,8 @@ PYBIND11_MODULE(_topomatch, m) {
             }
         });
         cli::Json j = cli::methodReport(r, distance);
-        j["options"] = optionsText(o);
+        j["options"] = cli::optionsReport(o);
+        j["options_text"] = optionsText(o);
         j["fields_computed"] = store.computed();
         j["fields_reused"] = store.reused();
         py::dict out;

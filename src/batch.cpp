@@ -67,13 +67,15 @@ Json toJson(const PairRecord& r) {
     j["target"] = r.target;
     j["status"] = r.status;
     if (!r.message.empty()) j["message"] = r.message;
-    j["side"] = r.side;
-    j["side_reason"] = r.side_reason;
-    j["level"] = {{"source", r.source_t}, {"target", r.target_t}};
-    j["genus"] = r.genus;
-    j["samples"] = r.samples;
-    j["sparse_pairs"] = r.sparse_pairs;
-    j["D_iso"] = r.d_iso;
+    j["side"] = r.side.empty() ? Json(nullptr) : Json(r.side); // empty: failed before a side was chosen
+    j["side_reason"] = r.side_reason.empty() ? Json(nullptr) : Json(r.side_reason);
+    // What only a matched pair has is null otherwise (no comparable levels, an error).
+    const bool matched = r.status == "ok";
+    j["level"] = matched ? Json{{"source", r.source_t}, {"target", r.target_t}} : Json(nullptr);
+    j["genus"] = matched ? Json(r.genus) : Json(nullptr);
+    j["samples"] = matched ? Json(r.samples) : Json(nullptr);
+    j["sparse_pairs"] = matched ? Json(r.sparse_pairs) : Json(nullptr);
+    j["D_iso"] = matched ? Json(r.d_iso) : Json(nullptr);
     j["refine_start"] = r.refine_start.empty() ? Json(nullptr) : Json(r.refine_start);
     j["refine_margin"] = r.refine_margin < 0 ? Json(nullptr) : Json(r.refine_margin);
     j["refine_uncertain"] = r.refine_judged ? Json(r.refine_uncertain) : Json(nullptr);
@@ -100,14 +102,16 @@ PairRecord fromJson(const Json& j) {
     r.target = j.at("target");
     r.status = j.at("status");
     r.message = j.value("message", "");
-    r.side = j.at("side");
-    r.side_reason = j.at("side_reason");
-    r.source_t = j.at("level").at("source");
-    r.target_t = j.at("level").at("target");
-    r.genus = j.at("genus");
-    r.samples = j.at("samples");
-    r.sparse_pairs = j.at("sparse_pairs");
-    r.d_iso = j.at("D_iso");
+    if (j.at("side").is_string()) r.side = j.at("side");
+    if (j.at("side_reason").is_string()) r.side_reason = j.at("side_reason");
+    if (j.at("level").is_object()) {
+        r.source_t = j.at("level").at("source");
+        r.target_t = j.at("level").at("target");
+    }
+    if (j.at("genus").is_number()) r.genus = j.at("genus");
+    if (j.at("samples").is_number()) r.samples = j.at("samples");
+    if (j.at("sparse_pairs").is_number()) r.sparse_pairs = j.at("sparse_pairs");
+    if (j.at("D_iso").is_number()) r.d_iso = j.at("D_iso");
     if (j.contains("refine_start") && j.at("refine_start").is_string()) r.refine_start = j.at("refine_start");
     if (j.contains("refine_margin") && j.at("refine_margin").is_number()) r.refine_margin = j.at("refine_margin");
     r.refine_judged = j.contains("refine_uncertain") && j.at("refine_uncertain").is_boolean();
@@ -165,6 +169,7 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
         const Mesh source = readMesh(p.source), target = readMesh(p.target);
         MethodOptions mo = o.method;
         mo.on_stage = nullptr;
+        if (o.on_stage) mo.on_stage = [&o, &p](const std::string& stage) { o.on_stage(p.name, stage); };
         // Up to `jobs` pairs solve fields at once: each gets its share of the memory limit.
         if (o.jobs > 1) mo.fields.max_memory /= std::size_t(o.jobs);
         const MethodResult r = matchShapes(source, target, mo, &cache);
@@ -239,10 +244,14 @@ std::string summaryTsv(const BatchSummary& s) {
         return std::string(buf);
     };
     for (const auto& r : s.pairs) {
-        out << r.name << '\t' << r.source << '\t' << r.target << '\t' << r.status << '\t' << r.side << '\t'
-            << num(r.source_t) << '\t' << num(r.target_t) << '\t' << r.genus << '\t' << r.samples << '\t'
-            << r.sparse_pairs << '\t' << num(r.d_iso) << '\t' << r.fields_solved << '\t' << r.fields_reused << '\t'
-            << (r.resumed ? 1 : 0) << '\t' << num(r.seconds) << '\t';
+        out << r.name << '\t' << r.source << '\t' << r.target << '\t' << r.status << '\t' << (r.side.empty() ? "-" : r.side)
+            << '\t';
+        if (r.status == "ok") // what only a matched pair has: "-" otherwise
+            out << num(r.source_t) << '\t' << num(r.target_t) << '\t' << r.genus << '\t' << r.samples << '\t'
+                << r.sparse_pairs << '\t' << num(r.d_iso) << '\t';
+        else
+            out << "-\t-\t-\t-\t-\t-\t";
+        out << r.fields_solved << '\t' << r.fields_reused << '\t' << (r.resumed ? 1 : 0) << '\t' << num(r.seconds) << '\t';
         if (r.evaluated)
             out << num(r.mean_error) << '\t' << num(r.mean_error_sym) << '\t' << num(r.D_grd) << '\t'
                 << num(r.D_grd_normalized) << '\t';
@@ -589,6 +598,7 @@ BatchSummary runBatch(const std::vector<BatchPair>& all, const BatchOptions& opt
                             rec = runPair(p, options, cache, print);
                     }
                     s.pairs[i] = rec;
+                    if (options.on_stage) options.on_stage(p.name, "");
                     std::lock_guard<std::mutex> lock(done);
                     ++finished;
                     if (options.on_pair) options.on_pair(rec, finished, pairs.size());

@@ -794,7 +794,7 @@ void releaseSlot(int i) {
     if (i >= 0) gTmpUsed[i].store(false);
 }
 
-char gInterrupted[160];
+char gInterrupted[320];
 std::size_t gInterruptedLength = 0;
 
 extern "C" void removeTemporariesAndExit(int sig) {
@@ -809,11 +809,12 @@ extern "C" void removeTemporariesAndExit(int sig) {
 
 } // namespace
 
-void removeTemporariesOnSignal(const char* program) {
+void removeTemporariesOnSignal(const char* program, const char* note) {
     // The line is made here: the handler may only write it (async-signal-safe calls only).
     // On a terminal a progress line may be open: start a new one.
-    const int n = std::snprintf(gInterrupted, sizeof gInterrupted, "%s%s: interrupted; no partial output was left\n",
-                                ::isatty(2) ? "\n" : "", program ? program : "topomatch");
+    const int n = std::snprintf(gInterrupted, sizeof gInterrupted, "%s%s: interrupted; no partial output was left%s%s\n",
+                                ::isatty(2) ? "\n" : "", program ? program : "topomatch", note ? "; " : "",
+                                note ? note : "");
     gInterruptedLength = n > 0 ? std::min(std::size_t(n), sizeof gInterrupted - 1) : 0;
     struct sigaction sa {};
     sa.sa_handler = removeTemporariesAndExit;

@@ -2,6 +2,8 @@
 #include "topomatch/progress.h"
 
 #include <cstdio>
+#include <string>
+#include <sys/ioctl.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -35,7 +37,24 @@ double Progress::end(const std::string& summary) {
 }
 
 void Progress::message(const std::string& text) {
-    if (visible_) std::fprintf(stderr, "%s\n", text.c_str());
+    if (visible_) std::fprintf(stderr, "\r\033[K%s\n", text.c_str()), std::fflush(stderr);
+}
+
+void Progress::status(const std::string& text) {
+    if (!visible_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ < std::chrono::milliseconds(100)) return;
+    last_ = now;
+    // One terminal line: a longer one would wrap, and \r would erase only its last row.
+    winsize w{};
+    const std::size_t columns = ::ioctl(STDERR_FILENO, TIOCGWINSZ, &w) == 0 && w.ws_col > 1 ? w.ws_col : 80;
+    const std::string line = text.size() < columns ? text : text.substr(0, columns - 1);
+    std::fprintf(stderr, "\r\033[K%s", line.c_str());
+    std::fflush(stderr);
+}
+
+void Progress::clear() {
+    if (visible_) std::fprintf(stderr, "\r\033[K"), std::fflush(stderr);
 }
 
 double peakMemoryMiB() {

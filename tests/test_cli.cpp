@@ -300,7 +300,7 @@ TEST_CASE("an interrupted match leaves no map, no picture and no temporary file"
     }
 }
 
-TEST_CASE("match runs the whole method (side and levels with a cache and pictures) and exits 1 without comparable levels" * doctest::test_suite("slow")) {
+TEST_CASE("match runs the whole method (side and levels with a cache and pictures) and forced inner without comparable levels exits 1 where auto inflates" * doctest::test_suite("slow")) {
     TempDir dir;
     const std::string glued = kData + "/figure_glued.off", free = kData + "/figure_free.off";
     std::filesystem::create_directory(dir / "cache");
@@ -350,13 +350,20 @@ TEST_CASE("match runs the whole method (side and levels with a cache and picture
     CHECK(m["map"].is_null());
     CHECK(m["level_tables"]["target"].size() == 101);
     CHECK(m["level_tables"]["target"][1]["genus"] == 1);
-    // With --side auto the outer fields are there: the message names the level that works.
-    r = runCli("match " + kData + "/sphere.off " + kData + "/torus.off -o " + (dir / "none.txt") +
-                   " --voxels 30000 --outer-voxels 60000",
+    // With --side auto, deflation having found nothing, inflation makes them comparable (the
+    // ring's hole fills in): a map, and a reason that says what was seen.
+    r = runCli("match " + kData + "/sphere.off " + kData + "/torus.off -o " + (dir / "auto.txt") +
+                   " --voxels 30000 --outer-voxels 60000 --refine none --json " + (dir / "auto.json"),
                dir);
-    CHECK(r.code == 1);
-    CHECK(testutil::lineCount(r.err) == 1);
-    CHECK(r.err.find("--side outer finds genus 0 at t = ") != std::string::npos);
+    CHECK(r.code == 0);
+    CHECK(std::filesystem::exists(dir / "auto.txt"));
+    m = readJson(dir / "auto.json");
+    CHECK(m["side"] == "outer");
+    CHECK(m["genus"] == 0);
+    const std::string reason = m["side_reason"];
+    CHECK(reason.find("deflation never brings both shapes to one genus at one t, inflation does (genus 0 at t = ") !=
+          std::string::npos);
+    CHECK(reason.find("glued") == std::string::npos);
 }
 
 TEST_CASE("batch: a summary of every pair that a second run resumes and bad lists refused" * doctest::test_suite("slow")) {
@@ -463,7 +470,7 @@ TEST_CASE("eval refuses a map made for other meshes" * doctest::test_suite("slow
     CHECK(r.err.find("missing.txt: no such file") != std::string::npos);
 }
 
-TEST_CASE("levels --format writes every level in the format asked for, each read back with the genus its report gives") {
+TEST_CASE("levels --format writes every level in the format asked for and each reads back with the genus its report gives") {
     TempDir dir;
     REQUIRE(runCli("field " + kData + "/torus.off --voxels 40000 -q -o " + (dir / "t.vdb"), dir).code == 0);
     for (const std::string format : {"ply", "obj", "off"}) {
@@ -498,7 +505,7 @@ TEST_CASE("levels --format writes every level in the format asked for, each read
     CHECK_FALSE(std::filesystem::exists(dir / "stl"));
 }
 
-TEST_CASE("batch --list prints the pairs a run or a shard would match, in order, and runs nothing") {
+TEST_CASE("batch --list prints the pairs a run or a shard would match in order and runs nothing") {
     TempDir dir;
     {
         std::ofstream list(dir / "pairs.tsv");
@@ -561,8 +568,9 @@ TEST_CASE("--distance biharmonic end to end: the report names it and the map fin
     REQUIRE(runCli("match " + mesh + " " + mesh + " -o " + (dir / "g.txt") + common + (dir / "g.json"), dir).code == 0);
     CHECK(readJson(dir / "b.json")["distance"] == "biharmonic");
     CHECK(readJson(dir / "g.json")["distance"] == "geodesic");
-    CHECK(readJson(dir / "b.json")["options"].get<std::string>().find("distance=biharmonic") != std::string::npos);
-    CHECK(readJson(dir / "g.json")["options"].get<std::string>().find("distance=geodesic") != std::string::npos);
+    CHECK(readJson(dir / "b.json")["options"]["distance"] == "biharmonic");
+    CHECK(readJson(dir / "g.json")["options"]["distance"] == "geodesic");
+    CHECK(readJson(dir / "b.json")["options_text"].get<std::string>().find(" distance=biharmonic ") != std::string::npos);
     r = runCli("eval --source " + mesh + " --target " + mesh + " --map " + (dir / "b.txt") + " --gt identity --json " +
                    (dir / "e.json"),
                dir);
@@ -611,7 +619,7 @@ TEST_CASE("match --landmarks through the CLI: six landmark files decide between 
         REQUIRE(r.code == 0);
         const auto m = readJson(dir / (tag + ".json"));
         CHECK(m["side"] == "none"); // both genus 0: matched as they are
-        CHECK(m["options"].get<std::string>().find("landmarks=6:") != std::string::npos);
+        CHECK(m["options"]["landmarks"].get<std::string>().rfind("6:", 0) == 0);
         // Where each vertex lands, against where its landmarks say it should (the vertex itself
         // or its mirror partner, on the copy) and where the other landmarks would have sent it:
         // mean distances, in units of the figure's 1.8 height. The refinement's alignments are
@@ -640,4 +648,26 @@ TEST_CASE("match --landmarks through the CLI: six landmark files decide between 
         CHECK(own < 0.5 * other);
         if (!mirrored) CHECK(own < 0.01);
     }
+}
+
+TEST_CASE("the demo pair against its shipped ground truth: the defaults below 0.02 and the unrefined baseline far above" * doctest::test_suite("slow")) {
+    TempDir dir;
+    const std::string glued = kData + "/figure_glued.off", free = kData + "/figure_free.off";
+    const std::string gt = " --gt vts:" + kData + "/figure_glued.vts," + kData + "/figure_free.vts";
+    const auto error = [&](const std::string& options, const std::string& name) {
+        REQUIRE(runCli("match " + glued + " " + free + " -o " + (dir / (name + ".txt")) + " -q" + options, dir).code == 0);
+        const auto r = runCli("eval --source " + glued + " --target " + free + " --map " + (dir / (name + ".txt")) + gt +
+                                  " --json " + (dir / (name + ".json")),
+                              dir);
+        REQUIRE(r.code == 0);
+        const auto e = readJson(dir / (name + ".json"));
+        CHECK(e["evaluated"] == 6756); // every vertex of the glued figure has its truth
+        return e["mean_error"].get<double>();
+    };
+    // Measured: 0.0058 at the defaults (README's quick start), 0.116 for the baseline.
+    const double defaults = error("", "defaults");
+    const double baseline = error(" --side none --refine none", "baseline");
+    MESSAGE("defaults " << defaults << ", baseline " << baseline);
+    CHECK(defaults < 0.02);
+    CHECK(baseline > 0.08);
 }

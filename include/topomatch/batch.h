@@ -87,6 +87,10 @@ struct BatchOptions {
     std::string shard_source;     ///< where the shard came from ("--shard", "SLURM_ARRAY_TASK_ID", ...), for reports
     /// After each pair (done so far, total), from worker threads one at a time.
     std::function<void(const PairRecord&, std::size_t done, std::size_t total)> on_pair;
+    /// As a pair's work moves on (its name, the method's stage: "inner fields", "refine", …; an
+    /// empty stage when the pair is done), from the worker thread running it: with jobs > 1
+    /// from several threads at once.
+    std::function<void(const std::string& pair, const std::string& stage)> on_stage;
 };
 
 struct BatchSummary {

@@ -114,8 +114,9 @@ std::string hostName();
 
 /// Makes SIGINT and SIGTERM remove the temporary files of writes in progress before the
 /// process exits (code 130 / 143): an interrupted run leaves no partial output behind, and
-/// says so on stderr in one line ("PROGRAM: interrupted; no partial output was left").
-void removeTemporariesOnSignal(const char* program = "topomatch");
+/// says so on stderr in one line ("PROGRAM: interrupted; no partial output was left", and
+/// `note` after a "; " when given: what the user can do next). Call again to change the note.
+void removeTemporariesOnSignal(const char* program = "topomatch", const char* note = nullptr);
 
 /// FNV-1a of bytes, continuing from `h` (chain calls to hash several pieces).
 std::uint64_t fnv1a(const void* data, std::size_t size, std::uint64_t h = 1469598103934665603ull);

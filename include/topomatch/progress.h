@@ -25,8 +25,12 @@ public:
     void update(const std::string& detail);
     /// Ends the current stage; returns its seconds and records them.
     double end(const std::string& summary = {});
-    /// A one-off message line (shown only when visible).
+    /// A one-off message line (shown only when visible), in place of a transient line if one is open.
     void message(const std::string& text);
+    /// Replaces the transient line with `text` without a stage (rate-limited like update()).
+    void status(const std::string& text);
+    /// Erases the transient line, if any.
+    void clear();
     const std::vector<std::pair<std::string, double>>& stages() const { return stages_; }
 
 private:

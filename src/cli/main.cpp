@@ -22,6 +22,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <iostream>
 #include <malloc.h>
 #include <memory>
@@ -282,7 +283,8 @@ int runMatch(const MatchArgs& a, const Common& c) {
         j["command"] = "match";
         j["source"] = cli::meshReport(a.source, source, sourceTopology);
         j["target"] = cli::meshReport(a.target, target, targetTopology);
-        j["options"] = optionsText(o);
+        j["options"] = cli::optionsReport(o);
+        j["options_text"] = optionsText(o);
         append(j, cli::methodReport(r, a.distance));
         j["map"] = r.found ? Json(a.output) : Json(nullptr);
         j["sparse_map"] = r.found ? Json(sparseMapPath(a.output)) : Json(nullptr);
@@ -382,7 +384,34 @@ int runBatch(const BatchArgs& a, const Common& c) {
     } else {
         p.message("batch: " + std::to_string(pairs.size()) + " pairs, " + std::to_string(a.jobs) + " at a time");
     }
+    // On a terminal: the pairs at work and their stages on one transient line, a line per
+    // finished pair above it; on Ctrl-C, what is kept and how to go on.
+    removeTemporariesOnSignal("topomatch", "the pairs already finished are kept, and the same command resumes after them");
+    std::mutex shown;
+    std::vector<std::pair<std::string, std::string>> working; // pair name, stage; in the order started
+    std::size_t finishedSoFar = 0;
+    const auto showWorking = [&] {
+        std::string line = "[" + std::to_string(finishedSoFar) + "/" + std::to_string(mine) + " done]";
+        for (const auto& [name, stage] : working) line += " " + name + ": " + stage + ";";
+        if (!working.empty()) line.pop_back();
+        p.status(line);
+    };
+    o.on_stage = [&](const std::string& pair, const std::string& stage) {
+        std::lock_guard<std::mutex> lock(shown);
+        auto at = std::find_if(working.begin(), working.end(), [&](const auto& w) { return w.first == pair; });
+        if (stage.empty()) {
+            if (at != working.end()) working.erase(at);
+            return;
+        }
+        if (at == working.end())
+            working.emplace_back(pair, stage);
+        else
+            at->second = stage;
+        showWorking();
+    };
     o.on_pair = [&](const PairRecord& r, std::size_t done, std::size_t total) {
+        std::lock_guard<std::mutex> lock(shown);
+        finishedSoFar = done;
         char line[300];
         if (r.status == "ok")
             std::snprintf(line, sizeof line, "[%zu/%zu] %s: %s%s t = %.2f / %.2f, genus %d, %.1f s%s%s", done, total,
@@ -393,8 +422,10 @@ int runBatch(const BatchArgs& a, const Common& c) {
             std::snprintf(line, sizeof line, "[%zu/%zu] %s: %s%s%s", done, total, r.name.c_str(), r.status.c_str(),
                           r.message.empty() ? "" : ": ", r.message.c_str());
         p.message(line);
+        if (!working.empty()) showWorking();
     };
     const BatchSummary s = runBatch(pairs, o);
+    p.clear();
     if (copy) writeTextFile(c.json, readTextFile(summary)); // the summary again, where asked
     if (!c.quiet)
         std::printf("%s: %zu pairs (%zu resumed, %zu without comparable levels, %zu failed); fields solved %zu, "
@@ -596,6 +627,86 @@ int runLevels(const LevelsArgs& a, const Common& c) {
 
 } // namespace
 
+namespace {
+/// Help with descriptions wrapped to 80 columns (CLI11 2.1 indents a description's lines,
+/// but does not break them).
+class WrappingFormatter : public CLI::Formatter {
+public:
+    WrappingFormatter() { column_width(32); }
+    std::string make_option_desc(const CLI::Option* option) const override {
+        return wrap(CLI::Formatter::make_option_desc(option), 80 - get_column_width());
+    }
+    static std::string wrap(const std::string& text, std::size_t width) {
+        std::string out, line;
+        std::istringstream paragraphs(text);
+        for (std::string paragraph; std::getline(paragraphs, paragraph);) {
+            std::istringstream words(paragraph);
+            line.clear();
+            for (std::string word; words >> word;) {
+                if (!line.empty() && line.size() + 1 + word.size() > width) out += line + "\n", line.clear();
+                line += (line.empty() ? "" : " ") + word;
+            }
+            out += line + "\n";
+        }
+        if (!out.empty()) out.pop_back();
+        return out;
+    }
+};
+
+/// Levenshtein distance, for suggestions.
+std::size_t editDistance(const std::string& a, const std::string& b) {
+    std::vector<std::size_t> row(b.size() + 1);
+    for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+    for (std::size_t i = 1; i <= a.size(); ++i) {
+        std::size_t diagonal = row[0];
+        row[0] = i;
+        for (std::size_t j = 1; j <= b.size(); ++j) {
+            const std::size_t up = row[j];
+            row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+            diagonal = up;
+        }
+    }
+    return row[b.size()];
+}
+
+/// The first --name on the command line that its subcommand does not know, as "unknown option
+/// --sid; did you mean --side?" (a suggestion within two edits, or of which it is a prefix);
+/// empty when every --name is known.
+std::string unknownOption(CLI::App& app, int argc, char** argv) {
+    CLI::App* sub = nullptr;
+    int first = 1;
+    for (; first < argc; ++first)
+        if (argv[first][0] != '-') {
+            for (CLI::App* s : app.get_subcommands({}))
+                if (s->get_name() == argv[first]) sub = s;
+            break;
+        }
+    std::vector<std::string> names;
+    for (const CLI::App* scope : {static_cast<const CLI::App*>(&app), static_cast<const CLI::App*>(sub)}) {
+        if (!scope) continue;
+        for (const CLI::Option* o : scope->get_options({}))
+            for (const std::string& n : o->get_lnames()) names.push_back(n);
+    }
+    for (int k = first + 1; k < argc; ++k) {
+        std::string word = argv[k];
+        if (word.rfind("--", 0) != 0 || word.size() == 2) continue;
+        word = word.substr(2, word.find('=') == std::string::npos ? std::string::npos : word.find('=') - 2);
+        if (std::find(names.begin(), names.end(), word) != names.end()) continue;
+        std::string best;
+        std::size_t bestDistance = 3;
+        for (const std::string& n : names) {
+            const std::size_t d = n.rfind(word, 0) == 0 ? 1 : editDistance(word, n);
+            if (d < bestDistance) bestDistance = d, best = n;
+        }
+        std::string line = "unknown option --" + word + (sub ? " for '" + sub->get_name() + "'" : std::string());
+        if (!best.empty()) line += "; did you mean --" + best + "?";
+        return line;
+    }
+    return "";
+}
+
+} // namespace
+
 int main(int argc, char** argv) {
     // OpenVDB's mesher and our per-level meshes allocate and free large blocks on every level;
     // with glibc's defaults each becomes a fresh mmap whose pages the kernel must zero again.
@@ -603,6 +714,7 @@ int main(int argc, char** argv) {
     mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
     mallopt(M_TRIM_THRESHOLD, 512 * 1024 * 1024);
     CLI::App app{"topomatch: shape correspondence robust to topological noise"};
+    app.formatter(std::make_shared<WrappingFormatter>()); // before the subcommands, which copy it
     app.require_subcommand(1);
     app.set_version_flag("--version", "topomatch 0.1.0");
 
@@ -694,7 +806,13 @@ int main(int argc, char** argv) {
     } catch (const CLI::CallForVersion& e) {
         return app.exit(e);
     } catch (const CLI::ParseError& e) {
-        std::fprintf(stderr, "topomatch: %s (see --help)\n", e.what());
+        // An option that does not exist says more than whatever else went wrong: name it, and
+        // the nearest real one.
+        const std::string unknown = unknownOption(app, argc, argv);
+        if (!unknown.empty())
+            std::fprintf(stderr, "topomatch: %s (see --help)\n", unknown.c_str());
+        else
+            std::fprintf(stderr, "topomatch: %s (see --help)\n", e.what());
         return 2;
     }
 

@@ -1,5 +1,10 @@
 #include "report.h"
 
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+#include <string>
+
 namespace topomatch::cli {
 
 namespace {
@@ -46,7 +51,8 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
     j["side"] = r.side;
     j["side_reason"] = r.side_reason;
     j["distance"] = distance;
-    j["level"] = {{"source", r.levels.source_t}, {"target", r.levels.target_t}};
+    // Unknown where no comparable levels were found: null, not a made-up t or genus.
+    j["level"] = r.found ? Json{{"source", r.levels.source_t}, {"target", r.levels.target_t}} : Json(nullptr);
     j["level_choice"] = r.level_choice;
     if (!r.level_candidates.empty()) {
         Json c = Json::array();
@@ -54,7 +60,7 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
             c.push_back({{"t", l.t}, {"D_iso", l.d_iso}, {"disagreement", l.disagreement}});
         j["level_candidates"] = c;
     }
-    j["genus"] = r.levels.genus;
+    j["genus"] = r.found ? Json(r.levels.genus) : Json(nullptr);
     const auto genera = [](const MethodResult::Genera& g) {
         const auto one = [](int x) { return x < 0 ? Json(nullptr) : Json(x); };
         return Json{{"source", one(g.source)}, {"target", one(g.target)}};
@@ -217,6 +223,22 @@ Json stageSeconds(const Progress& p) {
     for (const auto& [name, sec] : p.stages()) s[name] = sec, total += sec;
     s["total"] = total;
     return s;
+}
+
+Json optionsReport(const MethodOptions& options) {
+    Json j = Json::object();
+    std::istringstream words(optionsText(options));
+    for (std::string word; words >> word;) {
+        const auto eq = word.find('=');
+        const std::string name = word.substr(0, eq), value = eq == std::string::npos ? "" : word.substr(eq + 1);
+        char* end = nullptr;
+        const double x = std::strtod(value.c_str(), &end);
+        if (!value.empty() && end == value.c_str() + value.size())
+            j[name] = x == std::floor(x) && std::abs(x) < 9e15 ? Json(static_cast<long long>(x)) : Json(x);
+        else
+            j[name] = value;
+    }
+    return j;
 }
 
 } // namespace topomatch::cli

@@ -27,5 +27,9 @@ Json methodReport(const MethodResult& result, const std::string& distance);
 Json evaluationReport(const Evaluation& evaluation, bool symmetricGroundTruth);
 Json levelsReport(const LevelSweep& sweep);
 Json stageSeconds(const Progress& progress);
+/// The method's options as an object, name → value (numbers as numbers, the rest as text),
+/// from optionsText(), which the report keeps beside it as "options_text" (the canonical form
+/// batch records fingerprint).
+Json optionsReport(const MethodOptions& options);
 
 } // namespace topomatch::cli

@@ -103,8 +103,10 @@ def test_match_gives_the_command_line_s_map_byte_for_byte(tmp_path):
     assert "refine" in stages and stages[0] == "inner fields"
     # Every option the same, defaults included (the canonical text of both).
     with open(tmp_path / "map.json") as f:
-        assert rep["options"] == json.load(f)["options"]
-    assert " padding=0.1 " in rep["options"]
+        cli = json.load(f)
+    assert rep["options"] == cli["options"] and rep["options_text"] == cli["options_text"]
+    assert rep["options"]["padding"] == 0.1 and rep["options"]["side"] == "auto"
+    assert " padding=0.1 " in rep["options_text"]
 
 
 def test_evaluate_with_an_array_or_a_spec():
