@@ -113,6 +113,11 @@ if(pybind11_FOUND AND NOT TOPOMATCH_PYTHON STREQUAL "OFF")
   pybind11_add_module(_topomatch MODULE python/module.cpp src/cli/report.cpp)
   target_link_libraries(_topomatch PRIVATE topomatch nlohmann_json::nlohmann_json)
   target_compile_options(_topomatch PRIVATE ${TM_WARNINGS})
+  # pybind11 links the module with -flto, whose link then warns "using serial compilation of
+  # N LTRANS jobs"; -flto=auto runs them in parallel, without the warning.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_link_options(_topomatch PRIVATE -flto=auto)
+  endif()
   set(TM_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/topomatch)
   set_target_properties(_topomatch PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${TM_PYTHON_DIR})
   add_custom_command(OUTPUT ${TM_PYTHON_DIR}/__init__.py

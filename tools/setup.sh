@@ -10,7 +10,9 @@ cd "$(dirname "$0")/.."
 
 PACKAGES="cmake ninja-build g++ libopenvdb-dev libboost-iostreams-dev libtbb-dev libeigen3-dev
           libopenmesh-dev libcli11-dev doctest-dev nlohmann-json3-dev libspectra-dev libnanoflann-dev
-          pybind11-dev python3-dev python3-numpy python3-pytest"
+          pybind11-dev python3-dev python3-numpy python3-pytest python3-imath"
+# python3-imath: not used, but Imath's CMake files name its library, and without it CMake prints a
+# ten-line warning that looks like a failure.
 
 # Runs a command as root: directly when we are root, through sudo when it is there.
 as_root() {
@@ -57,10 +59,13 @@ mkdir -p "$demo"
 "$tm" levels "$demo/figure_glued.vdb" --step 0.05 --out-dir "$demo/levels" --json "$demo/levels.json"
 "$tm" match data/figure_glued.off data/figure_free.off -o "$demo/map.txt" --out-dir "$demo/pictures" \
   --json "$demo/match.json"
+# Scored against the pair's ground truth by construction (data/figure_*.vts).
+"$tm" eval --source data/figure_glued.off --target data/figure_free.off --map "$demo/map.txt" \
+  --gt vts:data/figure_glued.vts,data/figure_free.vts --json "$demo/eval.json"
 echo
 echo "demo outputs, in $(pwd)/$demo:"
 echo "  figure_glued.vdb    the deflation field (grids 'sdf' and 'density'; Blender, Houdini)"
 echo "  levels/level_T.ply  its level surfaces, every 0.05 in t (MeshLab, Blender)"
 echo "  map.txt             the dense map figure_glued -> figure_free (map.sparse.txt: the samples)"
 echo "  pictures/           both meshes coloured by the map, the matched level surfaces, matches.ply"
-echo "  *.json              the reports of the three commands"
+echo "  *.json              the reports of the four commands (eval.json: the map's error against the truth)"
