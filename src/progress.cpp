@@ -18,12 +18,7 @@ void Progress::begin(const std::string& stage) {
 }
 
 void Progress::update(const std::string& detail) {
-    if (!visible_) return;
-    const auto now = std::chrono::steady_clock::now();
-    if (now - last_ < std::chrono::milliseconds(100)) return;
-    last_ = now;
-    std::fprintf(stderr, "\r\033[K%s ... %s", stage_.c_str(), detail.c_str());
-    std::fflush(stderr);
+    if (visible_) redraw(stage_ + " ... " + detail);
 }
 
 double Progress::end(const std::string& summary) {
@@ -41,11 +36,14 @@ void Progress::message(const std::string& text) {
 }
 
 void Progress::status(const std::string& text) {
-    if (!visible_) return;
+    if (visible_) redraw(text);
+}
+
+void Progress::redraw(const std::string& text) {
     const auto now = std::chrono::steady_clock::now();
     if (now - last_ < std::chrono::milliseconds(100)) return;
     last_ = now;
-    // One terminal line: a longer one would wrap, and \r would erase only its last row.
+    // One terminal row: a longer line would wrap, and \r would erase only its last row.
     winsize w{};
     const std::size_t columns = ::ioctl(STDERR_FILENO, TIOCGWINSZ, &w) == 0 && w.ws_col > 1 ? w.ws_col : 80;
     const std::string line = text.size() < columns ? text : text.substr(0, columns - 1);

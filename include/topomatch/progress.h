@@ -34,6 +34,8 @@ public:
     const std::vector<std::pair<std::string, double>>& stages() const { return stages_; }
 
 private:
+    /// Replaces the transient line (rate-limited to 10 a second, cut to the terminal's width).
+    void redraw(const std::string& text);
     bool visible_;
     std::string stage_;
     std::chrono::steady_clock::time_point start_, last_;
