@@ -636,6 +636,12 @@ public:
     std::string make_option_desc(const CLI::Option* option) const override {
         return wrap(CLI::Formatter::make_option_desc(option), 80 - get_column_width());
     }
+    std::string make_subcommand(const CLI::App* sub) const override {
+        std::stringstream out;
+        CLI::detail::format_help(out, sub->get_display_name(true), wrap(sub->get_description(), 80 - get_column_width()),
+                                 get_column_width());
+        return out.str();
+    }
     static std::string wrap(const std::string& text, std::size_t width) {
         std::string out, line;
         std::istringstream paragraphs(text);
