@@ -599,7 +599,7 @@ TEST_CASE("match --landmarks through the CLI: six landmark files decide between 
     const auto mirror = [](Eigen::Vector3d p) { return Eigen::Vector3d(-p.x(), p.y(), p.z()); };
     // The head, the feet, the hands and a shoulder: the vertices nearest those points.
     std::vector<int> marks;
-    for (const Eigen::Vector3d x : {Eigen::Vector3d(0, 0, 1.77), Eigen::Vector3d(-0.15, 0.31, 0), Eigen::Vector3d(0.15, 0.31, 0),
+    for (const Eigen::Vector3d& x : {Eigen::Vector3d(0, 0, 1.77), Eigen::Vector3d(-0.15, 0.31, 0), Eigen::Vector3d(0.15, 0.31, 0),
                                     Eigen::Vector3d(-0.55, 0, 0.63), Eigen::Vector3d(0.55, 0, 0.63), Eigen::Vector3d(-0.25, 0, 1.5)})
         marks.push_back(nearest(x));
     const std::string mesh = kData + "/figure_free.off";

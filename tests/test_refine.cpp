@@ -428,7 +428,7 @@ TEST_CASE("a symmetric shape is reported uncertain, the same shape with a bump o
         // must be one of them (the error against the closest); with the bump, the identity.
         double closest = identityError(m, m, r.dense);
         if (!bump)
-            for (const V flip : {V(1, -1, -1), V(-1, 1, -1), V(-1, -1, 1)}) {
+            for (const V& flip : {V(1, -1, -1), V(-1, 1, -1), V(-1, -1, 1)}) {
                 GroundTruth turned;
                 for (std::size_t v = 0; v < m.vertices.size(); ++v) {
                     turned.source.push_back(int(v));
