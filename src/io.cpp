@@ -1,4 +1,4 @@
-// Mesh reading through OpenMesh's parsers into a plain Mesh, and atomic writers.
+// Mesh reading (OFF, OBJ and PLY by our own readers, STL through OpenMesh) into a plain Mesh, and atomic writers.
 #include "topomatch/io.h"
 
 #include <OpenMesh/Core/IO/MeshIO.hh>

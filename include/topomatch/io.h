@@ -1,12 +1,13 @@
 // topomatch/io.h — reading and writing meshes, and the atomic-write rule every output follows.
 //
-// readMesh() reads OFF, OBJ, PLY (ASCII and binary) and STL through OpenMesh's parsers into a
-// Mesh, keeping vertex order and every face (non-manifold ones too); polygons are fanned into
-// triangles. It checks what it read (faces present, indices in range, finite coordinates) and
-// throws InputError("FILE: problem") otherwise. writeMesh() picks the format from the
-// extension (.obj, .ply = binary little-endian, .off), optionally with per-vertex RGB colours.
-// Every writer goes through AtomicFile: data goes to a temporary name beside the target and is
-// renamed over it only when complete, so a failed run never leaves a partial output.
+// readMesh() reads OFF, OBJ and PLY (ASCII and binary, by readers of our own, in double
+// precision) and STL (through OpenMesh) into a Mesh, keeping vertex order and every face
+// (non-manifold ones too); polygons are fanned into triangles. It checks what it read (faces
+// present, indices in range, finite coordinates) and throws InputError("FILE: problem")
+// otherwise. writeMesh() picks the format from the extension (.obj, .ply = binary
+// little-endian, .off), optionally with per-vertex RGB colours. Every writer goes through
+// writeAtomically(): data goes to a temporary name beside the target and is renamed over it
+// only when complete, so a failed run never leaves a partial output.
 //
 //   topomatch::Mesh m = topomatch::readMesh("in.ply");
 //   topomatch::writeMesh("out.obj", m);
