@@ -70,9 +70,9 @@ Json toJson(const PairRecord& r) {
     j["side"] = r.side.empty() ? Json(nullptr) : Json(r.side); // empty: failed before a side was chosen
     j["side_reason"] = r.side_reason.empty() ? Json(nullptr) : Json(r.side_reason);
     // What only a matched pair has is null otherwise (no comparable levels, an error).
-    const bool matched = r.status == "ok";
-    j["level"] = matched ? Json{{"source", r.source_t}, {"target", r.target_t}} : Json(nullptr);
-    j["genus"] = matched ? Json(r.genus) : Json(nullptr);
+    const bool matched = r.status == "ok", levels = matched && !(r.side == "none" && r.genus < 0);
+    j["level"] = levels ? Json{{"source", r.source_t}, {"target", r.target_t}} : Json(nullptr);
+    j["genus"] = matched && r.genus >= 0 ? Json(r.genus) : Json(nullptr);
     j["samples"] = matched ? Json(r.samples) : Json(nullptr);
     j["sparse_pairs"] = matched ? Json(r.sparse_pairs) : Json(nullptr);
     j["D_iso"] = matched ? Json(r.d_iso) : Json(nullptr);
@@ -210,7 +210,7 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
                 const double radius = farthestPointSamples(target, int(std::max<std::size_t>(rec.sparse_pairs, 1))).radius;
                 const Evaluation e = evaluateMap(target, r.dense, gt, radius, o.eval_vertices);
                 rec.evaluated = true;
-                rec.scored_vertices = e.evaluated;
+                rec.scored_vertices = e.evaluated_vertices;
                 rec.mean_error = e.mean_error;
                 rec.mean_error_sym = e.mean_error_sym;
                 rec.D_grd = e.D_grd;
@@ -246,9 +246,12 @@ std::string summaryTsv(const BatchSummary& s) {
     for (const auto& r : s.pairs) {
         out << r.name << '\t' << r.source << '\t' << r.target << '\t' << r.status << '\t' << (r.side.empty() ? "-" : r.side)
             << '\t';
-        if (r.status == "ok") // what only a matched pair has: "-" otherwise
-            out << num(r.source_t) << '\t' << num(r.target_t) << '\t' << r.genus << '\t' << r.samples << '\t'
-                << r.sparse_pairs << '\t' << num(r.d_iso) << '\t';
+        if (r.status == "ok") { // what only a matched pair has: "-" otherwise (no level with --side none)
+            const bool levels = !(r.side == "none" && r.genus < 0);
+            out << (levels ? num(r.source_t) : "-") << '\t' << (levels ? num(r.target_t) : "-") << '\t'
+                << (r.genus >= 0 ? std::to_string(r.genus) : "-") << '\t' << r.samples << '\t' << r.sparse_pairs << '\t'
+                << num(r.d_iso) << '\t';
+        }
         else
             out << "-\t-\t-\t-\t-\t-\t";
         out << r.fields_solved << '\t' << r.fields_reused << '\t' << (r.resumed ? 1 : 0) << '\t' << num(r.seconds) << '\t';

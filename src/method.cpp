@@ -753,7 +753,8 @@ private:
             }
             // Inflation can win only where the outer surfaces at t = 0 differ in genus. They are
             // the voxelizations' own, known without the fields: these are solved only then.
-            const auto [sz, tz] = outerSurfaces();
+            const std::pair<LevelInfo, LevelInfo> zeros = outerSurfaces();
+            const LevelInfo &sz = zeros.first, &tz = zeros.second; // (a lambda below captures them)
             r_.outer_genus_at_zero = {genusAtZero({sz}), genusAtZero({tz})};
             if (outerSideMayWin(r_.outer_genus_at_zero.source, r_.outer_genus_at_zero.target))
                 solveOuter();

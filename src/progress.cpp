@@ -18,7 +18,7 @@ void Progress::begin(const std::string& stage) {
 }
 
 void Progress::update(const std::string& detail) {
-    if (visible_) redraw(stage_ + " ... " + detail);
+    if (visible_) redraw(stage_ + " ... " + detail, true);
 }
 
 double Progress::end(const std::string& summary) {
@@ -36,12 +36,12 @@ void Progress::message(const std::string& text) {
 }
 
 void Progress::status(const std::string& text) {
-    if (visible_) redraw(text);
+    if (visible_) redraw(text, false);
 }
 
-void Progress::redraw(const std::string& text) {
+void Progress::redraw(const std::string& text, bool limited) {
     const auto now = std::chrono::steady_clock::now();
-    if (now - last_ < std::chrono::milliseconds(100)) return;
+    if (limited && now - last_ < std::chrono::milliseconds(100)) return;
     last_ = now;
     // One terminal row: a longer line would wrap, and \r would erase only its last row.
     winsize w{};

@@ -41,7 +41,7 @@ Interrupted interruptOnceStarted(const std::string& args, const std::string& sig
     const std::string cmd = "script -qfec '" + quoted + "' " + log + " >/dev/null 2>&1 </dev/null & spid=$!; " +
                             "for i in $(seq 2400); do grep -qF '" + sign + "' " + log +
                             " 2>/dev/null && { echo started > " + (logs / "started") + "; break; }; sleep 0.05; done; " +
-                            "kill -" + sig + " $(cat " + pid + "); wait $spid; echo $? > " + rc;
+                            "kill -0 $spid 2>/dev/null && kill -" + sig + " $(cat " + pid + "); wait $spid; echo $? > " + rc;
     REQUIRE(std::system(cmd.c_str()) == 0);
     Interrupted r;
     r.rc = testutil::readFile(rc);
@@ -348,6 +348,10 @@ TEST_CASE("match runs the whole method (side and levels with a cache and picture
     m = readJson(dir / "none.json");
     CHECK(m["found"] == false);
     CHECK(m["map"].is_null());
+    for (const char* k : {"level", "genus", "samples", "sparse_pairs", "sampling_radius", "D_iso"}) {
+        CAPTURE(std::string(k));
+        CHECK(m[k].is_null()); // unknown, not a made-up 0 or -1
+    }
     CHECK(m["level_tables"]["target"].size() == 101);
     CHECK(m["level_tables"]["target"][1]["genus"] == 1);
     // With --side auto, deflation having found nothing, inflation makes them comparable (the
@@ -670,4 +674,65 @@ TEST_CASE("the demo pair against its shipped ground truth: the defaults below 0.
     MESSAGE("defaults " << defaults << ", baseline " << baseline);
     CHECK(defaults < 0.02);
     CHECK(baseline > 0.08);
+}
+
+TEST_CASE("a misspelt option or command is named with the nearest real one and help fits 80 columns") {
+    TempDir dir;
+    auto r = runCli("match a.off b.off -o m.txt --sid outer", dir);
+    CHECK(r.code == 2);
+    CHECK(r.err == "topomatch: unknown option --sid for 'match'; did you mean --side? (see --help)\n");
+    r = runCli("batch p.tsv --out-dir o --lst", dir);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("did you mean --list?") != std::string::npos);
+    r = runCli("mach a.off b.off -o m.txt", dir);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("unknown command 'mach'; did you mean 'match'?") != std::string::npos);
+    r = runCli("match a.off b.off -o m.txt --zzzzzzzz 1", dir);
+    CHECK(r.code == 2);
+    CHECK(r.err == "topomatch: unknown option --zzzzzzzz for 'match' (see --help)\n"); // nothing near it
+    CHECK(dir.fileCount() == 0);
+    for (const char* command : {"", "field", "levels", "match", "batch", "eval"}) {
+        CAPTURE(std::string(command));
+        r = runCli(std::string(command) + " --help", dir);
+        CHECK(r.code == 0);
+        std::istringstream lines(r.out);
+        std::size_t longest = 0, count = 0;
+        for (std::string line; std::getline(lines, line); ++count) longest = std::max(longest, line.size());
+        CHECK(count > 3);
+        CHECK(longest <= 80);
+    }
+}
+
+TEST_CASE("a pair without comparable levels: null in its record and '-' in the summary and resumed as such") {
+    TempDir dir;
+    std::ofstream(dir / "pairs.tsv") << kData << "/sphere.off " << kData << "/torus.off ball-ring\n";
+    const std::string run = "batch " + (dir / "pairs.tsv") + " --out-dir " + (dir / "out") + " --side inner --voxels 20000 -q";
+    REQUIRE(runCli(run, dir).code == 1);
+    const auto rec = readJson(dir / "out/ball-ring.json");
+    CHECK(rec["status"] == "no comparable levels");
+    CHECK(rec["side"] == "inner");
+    for (const char* k : {"level", "genus", "samples", "sparse_pairs", "D_iso"}) {
+        CAPTURE(std::string(k));
+        CHECK(rec[k].is_null());
+    }
+    const auto row = [&] {
+        std::istringstream in(testutil::readFile(dir / "out/summary.tsv"));
+        std::string head, line;
+        std::getline(in, head);
+        std::getline(in, line);
+        std::vector<std::string> cells;
+        std::istringstream cut(line);
+        for (std::string c; std::getline(cut, c, '\t');) cells.push_back(c);
+        return cells;
+    };
+    std::vector<std::string> first = row();
+    REQUIRE(first.size() >= 15);
+    CHECK(first[3] == "no comparable levels");
+    for (int c = 5; c <= 10; ++c) CHECK(first[std::size_t(c)] == "-"); // t_source … D_iso
+    // Resumed: read back from the record with its nulls, the same row but for resumed and seconds.
+    REQUIRE(runCli(run, dir).code == 1);
+    std::vector<std::string> again = row();
+    CHECK(again[13] == "1");
+    for (const int c : {13, 14}) first[std::size_t(c)] = again[std::size_t(c)] = "";
+    CHECK(again == first);
 }

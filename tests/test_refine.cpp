@@ -393,7 +393,7 @@ TEST_CASE("every finalist is aligned the other way too and the closest fit of an
     CHECK(error < 0.03);
 }
 
-TEST_CASE("a symmetric shape is reported uncertain, the same shape with a bump off its axes is not" * doctest::test_suite("slow")) {
+TEST_CASE("a symmetric shape is reported uncertain and the same shape with a bump off its axes is not" * doctest::test_suite("slow")) {
     // An ellipsoid with three unequal axes on the icosahedron's vertices, which a half turn
     // about each coordinate axis keeps: the four principal-axis starts give four maps (the
     // identity and the half turns) that fit it equally. A bump between +x and +y is moved by

@@ -27,15 +27,16 @@ public:
     double end(const std::string& summary = {});
     /// A one-off message line (shown only when visible), in place of a transient line if one is open.
     void message(const std::string& text);
-    /// Replaces the transient line with `text` without a stage (rate-limited like update()).
+    /// Replaces the transient line with `text` without a stage (every call drawn: for lines
+    /// that change with events, a stage begun or a pair done, not with every iteration).
     void status(const std::string& text);
     /// Erases the transient line, if any.
     void clear();
     const std::vector<std::pair<std::string, double>>& stages() const { return stages_; }
 
 private:
-    /// Replaces the transient line (rate-limited to 10 a second, cut to the terminal's width).
-    void redraw(const std::string& text);
+    /// Replaces the transient line, cut to the terminal's width (`limited`: at most 10 a second).
+    void redraw(const std::string& text, bool limited);
     bool visible_;
     std::string stage_;
     std::chrono::steady_clock::time_point start_, last_;

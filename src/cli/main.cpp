@@ -687,13 +687,23 @@ std::string unknownOption(CLI::App& app, int argc, char** argv) {
                 if (s->get_name() == argv[first]) sub = s;
             break;
         }
+    if (first < argc && !sub) { // a word where the command goes, but no command of that name
+        std::string best;
+        std::size_t bestDistance = 3;
+        for (const CLI::App* s : app.get_subcommands({})) {
+            const std::size_t d = editDistance(argv[first], s->get_name());
+            if (d < bestDistance) bestDistance = d, best = s->get_name();
+        }
+        return "unknown command '" + std::string(argv[first]) + "'" + (best.empty() ? "" : "; did you mean '" + best + "'?");
+    }
     std::vector<std::string> names;
     for (const CLI::App* scope : {static_cast<const CLI::App*>(&app), static_cast<const CLI::App*>(sub)}) {
         if (!scope) continue;
         for (const CLI::Option* o : scope->get_options({}))
             for (const std::string& n : o->get_lnames()) names.push_back(n);
     }
-    for (int k = first + 1; k < argc; ++k) {
+    for (int k = 1; k < argc; ++k) {
+        if (k == first) continue;
         std::string word = argv[k];
         if (word.rfind("--", 0) != 0 || word.size() == 2) continue;
         word = word.substr(2, word.find('=') == std::string::npos ? std::string::npos : word.find('=') - 2);

@@ -52,7 +52,9 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
     j["side_reason"] = r.side_reason;
     j["distance"] = distance;
     // Unknown where no comparable levels were found: null, not a made-up t or genus.
-    j["level"] = r.found ? Json{{"source", r.levels.source_t}, {"target", r.levels.target_t}} : Json(nullptr);
+    // (--side none matches no level: null too.)
+    const bool levels = r.found && !(r.side == "none" && r.levels.genus < 0);
+    j["level"] = levels ? Json{{"source", r.levels.source_t}, {"target", r.levels.target_t}} : Json(nullptr);
     j["level_choice"] = r.level_choice;
     if (!r.level_candidates.empty()) {
         Json c = Json::array();
@@ -60,7 +62,7 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
             c.push_back({{"t", l.t}, {"D_iso", l.d_iso}, {"disagreement", l.disagreement}});
         j["level_candidates"] = c;
     }
-    j["genus"] = r.found ? Json(r.levels.genus) : Json(nullptr);
+    j["genus"] = r.found && r.levels.genus >= 0 ? Json(r.levels.genus) : Json(nullptr);
     const auto genera = [](const MethodResult::Genera& g) {
         const auto one = [](int x) { return x < 0 ? Json(nullptr) : Json(x); };
         return Json{{"source", one(g.source)}, {"target", one(g.target)}};
@@ -148,8 +150,12 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
     } else {
         j["refine"] = {{"method", "none"}};
     }
-    j["sparse_pairs"] = r.source_samples.size();
-    append(j, matchReport(r.surface_match));
+    if (r.found) {
+        j["sparse_pairs"] = r.source_samples.size();
+        append(j, matchReport(r.surface_match));
+    } else { // no match was made: nothing to report, not zeros
+        for (const char* k : {"sparse_pairs", "samples", "sampling_radius", "D_iso"}) j[k] = nullptr;
+    }
     Json stages = Json::object();
     for (const auto& [name, sec] : r.seconds) stages[name] = sec;
     j["stage_seconds"] = stages;
@@ -233,7 +239,8 @@ Json optionsReport(const MethodOptions& options) {
         const std::string name = word.substr(0, eq), value = eq == std::string::npos ? "" : word.substr(eq + 1);
         char* end = nullptr;
         const double x = std::strtod(value.c_str(), &end);
-        if (!value.empty() && end == value.c_str() + value.size())
+        const bool list = name == "reverse_fades" || name == "only_starts" || name == "landmarks"; // text, however many
+        if (!list && !value.empty() && end == value.c_str() + value.size())
             j[name] = x == std::floor(x) && std::abs(x) < 9e15 ? Json(static_cast<long long>(x)) : Json(x);
         else
             j[name] = value;
