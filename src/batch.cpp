@@ -60,6 +60,10 @@ std::string fingerprint(const BatchPair& p, const MethodOptions& o, std::size_t 
            " truth=" + p.truth + " eval_vertices=" + std::to_string(evalVertices);
 }
 
+/// Whether a pair's record has comparable levels to report: matched, and not as the baseline
+/// (--side none matches no level; its genus stays −1).
+bool hasLevels(const PairRecord& r) { return r.status == "ok" && !(r.side == "none" && r.genus < 0); }
+
 Json toJson(const PairRecord& r) {
     Json j;
     j["name"] = r.name;
@@ -70,8 +74,8 @@ Json toJson(const PairRecord& r) {
     j["side"] = r.side.empty() ? Json(nullptr) : Json(r.side); // empty: failed before a side was chosen
     j["side_reason"] = r.side_reason.empty() ? Json(nullptr) : Json(r.side_reason);
     // What only a matched pair has is null otherwise (no comparable levels, an error).
-    const bool matched = r.status == "ok", levels = matched && !(r.side == "none" && r.genus < 0);
-    j["level"] = levels ? Json{{"source", r.source_t}, {"target", r.target_t}} : Json(nullptr);
+    const bool matched = r.status == "ok";
+    j["level"] = hasLevels(r) ? Json{{"source", r.source_t}, {"target", r.target_t}} : Json(nullptr);
     j["genus"] = matched && r.genus >= 0 ? Json(r.genus) : Json(nullptr);
     j["samples"] = matched ? Json(r.samples) : Json(nullptr);
     j["sparse_pairs"] = matched ? Json(r.sparse_pairs) : Json(nullptr);
@@ -247,8 +251,7 @@ std::string summaryTsv(const BatchSummary& s) {
         out << r.name << '\t' << r.source << '\t' << r.target << '\t' << r.status << '\t' << (r.side.empty() ? "-" : r.side)
             << '\t';
         if (r.status == "ok") { // what only a matched pair has: "-" otherwise (no level with --side none)
-            const bool levels = !(r.side == "none" && r.genus < 0);
-            out << (levels ? num(r.source_t) : "-") << '\t' << (levels ? num(r.target_t) : "-") << '\t'
+            out << (hasLevels(r) ? num(r.source_t) : "-") << '\t' << (hasLevels(r) ? num(r.target_t) : "-") << '\t'
                 << (r.genus >= 0 ? std::to_string(r.genus) : "-") << '\t' << r.samples << '\t' << r.sparse_pairs << '\t'
                 << num(r.d_iso) << '\t';
         }

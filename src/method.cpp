@@ -763,7 +763,7 @@ private:
             // The rule on the tables as they are, the inner ones grown until settled; then once
             // more on the grown tables (the reason names the levels seen), and where deflation
             // found nothing over the whole sweep, with the outer fields solved if they were not:
-            // inflation is used when it makes the shapes comparable. Nothing is solved twice.
+            // inflation is used when it makes the shapes comparable. No field is solved twice.
             const auto choose = [&](bool innerSwept) {
                 const bool solved = !outer_.first.levels.empty();
                 SideChoice c = chooseSide(inner_.first.levels, inner_.second.levels,

@@ -967,7 +967,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         out.reverse_fade = fades[keptBack[chosen]];
         out.reverse_energy = back.energy;
         out.reverse_bending = back.bending;
-        reversed = back.energy < a.energy;
+        reversed = choice.reversed; // the reverse strictly closer than the forward fit
     }
     out.direction = reversed ? "reverse" : "forward";
     if (reversed) out.energy = back.energy;

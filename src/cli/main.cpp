@@ -675,6 +675,18 @@ std::size_t editDistance(const std::string& a, const std::string& b) {
     return row[b.size()];
 }
 
+/// The candidate within two edits of `word` (or of which it is a prefix), nearest first; empty
+/// when none is that near.
+std::string nearest(const std::string& word, const std::vector<std::string>& candidates) {
+    std::string best;
+    std::size_t bestDistance = 3;
+    for (const std::string& n : candidates) {
+        const std::size_t d = n.rfind(word, 0) == 0 ? 1 : editDistance(word, n);
+        if (d < bestDistance) bestDistance = d, best = n;
+    }
+    return best;
+}
+
 /// The first --name on the command line that its subcommand does not know, as "unknown option
 /// --sid; did you mean --side?" (a suggestion within two edits, or of which it is a prefix);
 /// empty when every --name is known.
@@ -688,12 +700,9 @@ std::string unknownOption(CLI::App& app, int argc, char** argv) {
             break;
         }
     if (first < argc && !sub) { // a word where the command goes, but no command of that name
-        std::string best;
-        std::size_t bestDistance = 3;
-        for (const CLI::App* s : app.get_subcommands({})) {
-            const std::size_t d = editDistance(argv[first], s->get_name());
-            if (d < bestDistance) bestDistance = d, best = s->get_name();
-        }
+        std::vector<std::string> commands;
+        for (const CLI::App* s : app.get_subcommands({})) commands.push_back(s->get_name());
+        const std::string best = nearest(argv[first], commands);
         return "unknown command '" + std::string(argv[first]) + "'" + (best.empty() ? "" : "; did you mean '" + best + "'?");
     }
     std::vector<std::string> names;
@@ -708,12 +717,7 @@ std::string unknownOption(CLI::App& app, int argc, char** argv) {
         if (word.rfind("--", 0) != 0 || word.size() == 2) continue;
         word = word.substr(2, word.find('=') == std::string::npos ? std::string::npos : word.find('=') - 2);
         if (std::find(names.begin(), names.end(), word) != names.end()) continue;
-        std::string best;
-        std::size_t bestDistance = 3;
-        for (const std::string& n : names) {
-            const std::size_t d = n.rfind(word, 0) == 0 ? 1 : editDistance(word, n);
-            if (d < bestDistance) bestDistance = d, best = n;
-        }
+        const std::string best = nearest(word, names);
         std::string line = "unknown option --" + word + (sub ? " for '" + sub->get_name() + "'" : std::string());
         if (!best.empty()) line += "; did you mean --" + best + "?";
         return line;
