@@ -833,6 +833,9 @@ void writeAtomically(const std::string& path, const std::function<void(const std
                                 .string();
     const int slot = claimSlot(tmp);
     try {
+        // A folder we may not write in is the user's to fix (exit 2), not a failed write.
+        if (!std::ofstream(tmp, std::ios::binary))
+            throw InputError(path + ": cannot be written (" + std::strerror(errno) + ")");
         fill(tmp);
         fs::rename(tmp, target);
     } catch (...) {
