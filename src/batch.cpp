@@ -83,6 +83,7 @@ Json toJson(const PairRecord& r) {
     j["refine_start"] = r.refine_start.empty() ? Json(nullptr) : Json(r.refine_start);
     j["refine_margin"] = r.refine_margin < 0 ? Json(nullptr) : Json(r.refine_margin);
     j["refine_uncertain"] = r.refine_judged ? Json(r.refine_uncertain) : Json(nullptr);
+    j["refine_energy"] = r.refine_energy < 0 ? Json(nullptr) : Json(r.refine_energy);
     j["fields_solved"] = r.fields_solved;
     j["fields_reused"] = r.fields_reused;
     j["seconds"] = r.seconds;
@@ -120,6 +121,7 @@ PairRecord fromJson(const Json& j) {
     if (j.contains("refine_margin") && j.at("refine_margin").is_number()) r.refine_margin = j.at("refine_margin");
     r.refine_judged = j.contains("refine_uncertain") && j.at("refine_uncertain").is_boolean();
     r.refine_uncertain = r.refine_judged && j.at("refine_uncertain").get<bool>();
+    if (j.contains("refine_energy") && j.at("refine_energy").is_number()) r.refine_energy = j.at("refine_energy");
     r.fields_solved = j.at("fields_solved");
     r.fields_reused = j.at("fields_reused");
     r.seconds = j.at("seconds");
@@ -195,6 +197,7 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
                 rec.refine_start = winningStart(r.refinement);
                 rec.refine_margin = r.refinement.margin;
                 rec.refine_uncertain = r.refinement.uncertain;
+                rec.refine_energy = r.refinement.energy;
             }
             std::vector<std::string> comments = {"topomatch batch " + p.name + ": " + p.source + " -> " + p.target,
                                                  describeResult(r)};

@@ -325,7 +325,11 @@ Evaluation evaluateMap(const Mesh& target, const std::vector<int>& map, const Gr
         if (grd) *grd = finite ? sumAbs / double(finite) : 0.0;
     };
     double grd = 0.0;
-    summarise(errors(truth.direct), e.mean_error, e.curve, &grd);
+    const std::vector<double> direct = errors(truth.direct);
+    summarise(direct, e.mean_error, e.curve, &grd);
+    for (std::size_t q = 0; q < entries.size(); ++q)
+        e.vertex_errors.emplace_back(truth.source[entries[q]],
+                                     std::isfinite(direct[q]) && e.sqrt_area > 0.0 ? direct[q] / e.sqrt_area : 1.0);
     e.mean_error_sym = e.mean_error;
     e.curve_sym = e.curve;
     e.D_grd = grd;

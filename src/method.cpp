@@ -1005,10 +1005,16 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
     return r;
 }
 
-std::string sparseMapPath(const std::string& mapPath) {
+namespace {
+/// MAP.KIND.txt beside MAP.txt.
+std::string besideMap(const std::string& mapPath, const char* kind) {
     const fs::path p(mapPath);
-    return (p.parent_path() / (p.stem().string() + ".sparse" + p.extension().string())).string();
+    return (p.parent_path() / (p.stem().string() + "." + kind + p.extension().string())).string();
 }
+} // namespace
+
+std::string sparseMapPath(const std::string& mapPath) { return besideMap(mapPath, "sparse"); }
+std::string rivalMapPath(const std::string& mapPath) { return besideMap(mapPath, "rival"); }
 
 std::string describeResult(const MethodResult& r) {
     char line[240];
@@ -1036,6 +1042,20 @@ void writeMethodMaps(const std::string& mapPath, const MethodResult& r, const st
     std::sort(sparse.begin(), sparse.end());
     writeMapPairs(sparseMapPath(mapPath), sparse, comments);
     writeMap(mapPath, r.dense, comments);
+    // The rival of an uncertain choice beside them; an earlier run's rival goes, so that what
+    // lies beside a map is always of that map.
+    const std::string rival = rivalMapPath(mapPath);
+    if (r.refined && !r.refinement.rival_dense.empty()) {
+        std::vector<std::string> lines = comments;
+        char line[200];
+        std::snprintf(line, sizeof line, "rival map (the global choice is uncertain): the start '%s', %.1f %% behind the winner '%s'",
+                      r.refinement.rival.c_str(), 100.0 * r.refinement.margin, winningStart(r.refinement).c_str());
+        lines.insert(lines.begin() + std::ptrdiff_t(std::min<std::size_t>(2, lines.size())), line);
+        writeMap(rival, r.refinement.rival_dense, lines);
+    } else {
+        std::error_code ignored;
+        fs::remove(rival, ignored);
+    }
 }
 
 } // namespace topomatch

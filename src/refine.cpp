@@ -934,6 +934,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     out.hypotheses[order[chosen]].won = true;
     // How clearly the fit chose: each finalist's map (its closer direction's) against the
     // winner's, and the closest fit among those whose map lies elsewhere.
+    std::size_t rivalIndex = finalists.size();
     {
         const auto mapOf = [&](std::size_t f) -> const std::vector<int>& {
             const bool reverse = !backs[f].empty() && backs[f][keptBack[f]].energy < finalists[f].energy;
@@ -941,6 +942,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         };
         const std::vector<int>& winner = mapOf(chosen);
         double rivalFit = 0.0;
+        rivalIndex = finalists.size();
         for (std::size_t f = 0; f < finalists.size(); ++f) {
             const std::vector<int>& map = mapOf(f);
             double d = 0.0;
@@ -950,6 +952,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
             if (f != chosen && d > kRivalDistance && (out.rival.empty() || best[f] < rivalFit)) {
                 out.rival = out.hypotheses[order[f]].name;
                 rivalFit = best[f];
+                rivalIndex = f;
                 // A gap within a millionth is a tie, as in the choice above.
                 out.margin = best[f] - least <= 1e-6 ? 0.0 : (best[f] - least) / least;
             }
@@ -976,8 +979,8 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     // among those merged into its coarse image or that image's neighbours. Forward, the source
     // moves (each input vertex with the coarse vertex it was merged into); reversed, the target.
     const int K = out.shells.back(); // both directions ran the same schedule
-    const auto posed = [K](const Shape& sh, const Alignment& al) {
-        const Eigen::MatrixXd displacement = sh.phi.leftCols(K) * al.tau.topRows(K);
+    const auto posed = [](const Shape& sh, const Alignment& al, int k) {
+        const Eigen::MatrixXd displacement = sh.phi.leftCols(k) * al.tau.topRows(k);
         Eigen::MatrixXd P(Eigen::Index(sh.full.vertices.size()), 3);
         for (std::size_t v = 0; v < sh.full.vertices.size(); ++v)
             P.row(Eigen::Index(v)) = (al.R * sh.full.vertices[v] + al.t).transpose() + displacement.row(sh.dec.representative[v]);
@@ -988,8 +991,17 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         for (std::size_t v = 0; v < sh.full.vertices.size(); ++v) P.row(Eigen::Index(v)) = sh.full.vertices[v].transpose();
         return P;
     };
-    const Eigen::MatrixXd Pfull = reversed ? still(S) : posed(S, a), Yfull = reversed ? posed(T, back) : still(T);
+    const Eigen::MatrixXd Pfull = reversed ? still(S) : posed(S, a, K), Yfull = reversed ? posed(T, back, K) : still(T);
     out.dense = carryToInputs(S, T, Pfull, Yfull, reversed ? back.backward : a.forward, options.normal_weight);
+    // An uncertain choice: the rival's map too, carried the same way, for the user to compare.
+    if (out.uncertain && rivalIndex < finalists.size()) {
+        const Alignment& ra = finalists[rivalIndex];
+        const bool rivalReversed = !backs[rivalIndex].empty() && backs[rivalIndex][keptBack[rivalIndex]].energy < ra.energy;
+        const Alignment& rb = rivalReversed ? backs[rivalIndex][keptBack[rivalIndex]] : ra;
+        const int rivalK = schedules[rivalIndex].back();
+        out.rival_dense = carryToInputs(S, T, rivalReversed ? still(S) : posed(S, ra, rivalK), rivalReversed ? posed(T, rb, rivalK) : still(T),
+                                        rivalReversed ? rb.backward : ra.forward, options.normal_weight);
+    }
     stage("every vertex");
     out.seconds = std::chrono::duration<double>(Clock::now() - begin).count();
     return out;

@@ -62,6 +62,9 @@ struct PairRecord {
     /// session 29 have neither: refine_judged false, the summary shows "-".
     double refine_margin = -1;
     bool refine_uncertain = false;
+    /// The refinement's final fit (Refinement::energy; −1: not refined, or a record from before
+    /// 2026-12-25, which did not keep it). In the JSON records, not in summary.tsv.
+    double refine_energy = -1;
     bool refine_judged = true;
     std::size_t fields_solved = 0, fields_reused = 0; ///< this pair's fields: solved, or from the cache
     double seconds = 0;

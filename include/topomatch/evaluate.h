@@ -29,6 +29,7 @@
 #include "topomatch/transfer.h"
 
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace topomatch {
@@ -63,6 +64,9 @@ struct Evaluation {
     std::vector<double> curve, curve_sym; ///< fraction with error ≤ x, x = 0, 0.01, …, 0.25
     double D_grd = 0, D_grd_normalized = 0, radius = 0;
     double sqrt_area = 0;
+    /// Each scored entry's source vertex and error (over √area, the direct ground truth;
+    /// unreachable: 1), in the order scored.
+    std::vector<std::pair<int, double>> vertex_errors;
 };
 
 /// Scores map[v] (−1: not mapped) on `target`; `radius` is the sampling radius for D̃_grd.

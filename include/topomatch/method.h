@@ -227,6 +227,9 @@ MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOpt
 
 /// MAP.sparse.txt beside MAP.txt.
 std::string sparseMapPath(const std::string& mapPath);
+/// MAP.rival.txt beside MAP.txt: the rival's map when the refinement's global choice is
+/// uncertain (Refinement::rival_dense).
+std::string rivalMapPath(const std::string& mapPath);
 
 /// One line describing the result (side, levels, genus, samples, D_iso), for map headers.
 std::string describeResult(const MethodResult& r);
@@ -236,7 +239,8 @@ std::string describeResult(const MethodResult& r);
 std::string describeRefinement(const MethodResult& r);
 
 /// Writes the dense map to `mapPath` and the sparse one to sparseMapPath(mapPath) (design §8),
-/// each atomically, under the given `#` comment lines.
+/// each atomically, under the given `#` comment lines; and the rival's map to
+/// rivalMapPath(mapPath) when the choice is uncertain (else any file of that name is removed).
 void writeMethodMaps(const std::string& mapPath, const MethodResult& r, const std::vector<std::string>& comments);
 
 } // namespace topomatch

@@ -166,6 +166,8 @@ struct Refinement {
     std::string rival;
     double margin = -1.0;
     bool uncertain = false;
+    /// When uncertain: the rival's map on every input vertex, carried as `dense` is (else empty).
+    std::vector<int> rival_dense;
     std::size_t source_vertices = 0, target_vertices = 0; ///< of the meshes aligned (decimated)
     double seconds = 0.0;
     std::vector<std::pair<std::string, double>> stage_seconds; ///< its parts, in order
