@@ -21,6 +21,8 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(spectra REQUIRED CONFIG)
 # nanoflann (header-only): k-d trees; voxelize measures the maximal radius with one.
 find_package(nanoflann REQUIRED CONFIG)
+# zlib (zlib1g-dev, which OpenVDB's package brings): the report's thumbnails are PNGs.
+find_package(ZLIB REQUIRED)
 # Debian ships OpenVDB's Find module, not a config file.
 find_path(OPENVDB_FINDMODULE_DIR FindOpenVDB.cmake
           PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB
@@ -53,11 +55,12 @@ add_library(topomatch STATIC
   src/levels.cpp
   src/sampling.cpp
   src/shapes.cpp
-  src/progress.cpp)
+  src/progress.cpp
+  src/viewer.cpp)
 target_include_directories(topomatch PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(topomatch PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen
-                      PRIVATE OpenMeshCore Spectra::Spectra nanoflann::nanoflann nlohmann_json::nlohmann_json)
+                      PRIVATE OpenMeshCore Spectra::Spectra nanoflann::nanoflann nlohmann_json::nlohmann_json ZLIB::ZLIB)
 target_compile_options(topomatch PRIVATE ${TM_WARNINGS})
 # Position-independent: the Python module links it into a shared object.
 set_target_properties(topomatch PROPERTIES POSITION_INDEPENDENT_CODE ON)

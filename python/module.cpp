@@ -394,6 +394,7 @@ PYBIND11_MODULE(_topomatch, m) {
         py::dict out;
         out["found"] = r.found;
         out["dense"] = intArray(r.dense);
+        out["rival"] = r.refinement.rival_dense.empty() ? py::object(py::none()) : py::object(intArray(r.refinement.rival_dense));
         py::array_t<long long> sparse({py::ssize_t(r.source_samples.size()), py::ssize_t(2)});
         auto s = sparse.mutable_unchecked<2>();
         for (std::size_t k = 0; k < r.source_samples.size(); ++k) {

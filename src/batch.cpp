@@ -361,7 +361,8 @@ void checkBatchFiles(const std::vector<BatchPair>& pairs, const BatchOptions& o)
     outputs.push_back(json);
     for (const BatchPair& p : pairs) {
         const std::string map = (dir / (p.name + ".txt")).string();
-        for (const std::string& f : {map, sparseMapPath(map), (dir / (p.name + ".json")).string()}) outputs.push_back(f);
+        for (const std::string& f : {map, sparseMapPath(map), rivalMapPath(map), (dir / (p.name + ".json")).string()})
+            outputs.push_back(f);
         if (o.pictures)
             for (const std::string& f : pictureFiles((dir / p.name).string())) outputs.push_back(f);
         inputs.push_back(p.source);

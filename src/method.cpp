@@ -1036,6 +1036,13 @@ std::string describeRefinement(const MethodResult& r) {
            (r.refinement.direction == "reverse" ? ", then the target aligned to the source)" : ")");
 }
 
+std::string rivalMapNote(const MethodResult& r) {
+    char line[200];
+    std::snprintf(line, sizeof line, "rival map (the global choice is uncertain): the start '%s', %.1f %% behind the winner '%s'",
+                  r.refinement.rival.c_str(), 100.0 * r.refinement.margin, winningStart(r.refinement).c_str());
+    return line;
+}
+
 void writeMethodMaps(const std::string& mapPath, const MethodResult& r, const std::vector<std::string>& comments) {
     std::vector<std::pair<int, int>> sparse;
     for (std::size_t k = 0; k < r.source_samples.size(); ++k) sparse.emplace_back(r.source_samples[k], r.target_samples[k]);
@@ -1047,10 +1054,7 @@ void writeMethodMaps(const std::string& mapPath, const MethodResult& r, const st
     const std::string rival = rivalMapPath(mapPath);
     if (r.refined && !r.refinement.rival_dense.empty()) {
         std::vector<std::string> lines = comments;
-        char line[200];
-        std::snprintf(line, sizeof line, "rival map (the global choice is uncertain): the start '%s', %.1f %% behind the winner '%s'",
-                      r.refinement.rival.c_str(), 100.0 * r.refinement.margin, winningStart(r.refinement).c_str());
-        lines.insert(lines.begin() + std::ptrdiff_t(std::min<std::size_t>(2, lines.size())), line);
+        lines.insert(lines.begin() + std::ptrdiff_t(std::min<std::size_t>(2, lines.size())), rivalMapNote(r));
         writeMap(rival, r.refinement.rival_dense, lines);
     } else {
         std::error_code ignored;

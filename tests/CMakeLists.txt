@@ -21,8 +21,9 @@ add_executable(topomatch_tests
   test_select.cpp
   test_method.cpp
   test_pictures.cpp
+  test_viewer.cpp
   test_batch.cpp)
-target_link_libraries(topomatch_tests PRIVATE topomatch doctest::doctest)
+target_link_libraries(topomatch_tests PRIVATE topomatch doctest::doctest nlohmann_json::nlohmann_json ZLIB::ZLIB)
 target_compile_options(topomatch_tests PRIVATE ${TM_WARNINGS})
 target_compile_definitions(topomatch_tests PRIVATE
   TOPOMATCH_CLI="$<TARGET_FILE:topomatch_cli>"
@@ -36,6 +37,11 @@ doctest_discover_tests(topomatch_tests ADD_LABELS 1 PROPERTIES FAIL_REGULAR_EXPR
 
 # The bad-input table: every case exits as it must with one line on stderr and leaves no file.
 add_test(NAME bad_inputs COMMAND bash ${PROJECT_SOURCE_DIR}/tools/bad_inputs.sh $<TARGET_FILE:topomatch_cli>)
+
+# The viewer's pages in headless Chromium (tools/browser_test.sh): skipped (77) without chromium
+# or libjs-three, and failed then under CI=true; .ci/run installs both.
+add_test(NAME browser COMMAND bash ${PROJECT_SOURCE_DIR}/tools/browser_test.sh $<TARGET_FILE:topomatch_cli>)
+set_tests_properties(browser PROPERTIES LABELS slow SKIP_RETURN_CODE 77)
 
 # Four shards at once on one field cache (no Slurm): each field solved once, merge = one process.
 add_test(NAME concurrent_shards COMMAND bash ${PROJECT_SOURCE_DIR}/tools/test_shards.sh $<TARGET_FILE:topomatch_cli>)

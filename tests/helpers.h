@@ -4,9 +4,12 @@
 #include "topomatch/mesh.h"
 #include "topomatch/shapes.h"
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -80,6 +83,42 @@ inline RunResult runCli(const std::string& args, const TempDir& dir) {
     std::filesystem::remove(out);
     std::filesystem::remove(err);
     return r;
+}
+
+inline std::string unbase64(const std::string& text) {
+    std::string out;
+    unsigned value = 0;
+    int bits = 0;
+    for (char c : text) {
+        const char* digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        const char* at = std::strchr(digits, c);
+        if (c == '=' || !at) break;
+        value = (value << 6) | unsigned(at - digits);
+        bits += 6;
+        if (bits >= 8) {
+            bits -= 8;
+            out += char((value >> bits) & 0xff);
+        }
+    }
+    return out;
+}
+
+template <class T> inline std::vector<T> decoded(const nlohmann::json& j) {
+    const std::string bytes = unbase64(j.get<std::string>());
+    std::vector<T> out(bytes.size() / sizeof(T));
+    std::memcpy(out.data(), bytes.data(), out.size() * sizeof(T));
+    return out;
+}
+
+/// The JSON a viewer page carries in its data element ("<\/" read back as "</"); null when it
+/// has none.
+inline nlohmann::json pageData(const std::string& page) {
+    const std::string open = "<script type=\"application/json\" id=\"data\">";
+    const auto from = page.find(open);
+    if (from == std::string::npos) return nullptr;
+    const auto to = page.find("</script>", from);
+    if (to == std::string::npos) return nullptr;
+    return nlohmann::json::parse(page.substr(from + open.size(), to - from - open.size()));
 }
 
 inline int lineCount(const std::string& s) {

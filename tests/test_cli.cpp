@@ -736,3 +736,75 @@ TEST_CASE("a pair without comparable levels: null in its record and '-' in the s
     for (const int c : {13, 14}) first[std::size_t(c)] = again[std::size_t(c)] = "";
     CHECK(again == first);
 }
+
+TEST_CASE("match --view and view write pages with the map and its rival and errors and batch --report links a page per pair") {
+    TempDir dir;
+    // A stand-in for three.js: these pages are read here, not in a browser (tools/browser_test.sh does that).
+    std::ofstream(dir / "three.js") << "var THREE = {};\n";
+    ::setenv("TOPOMATCH_THREE_JS", (dir / "three.js").c_str(), 1);
+    struct Unset {
+        ~Unset() { ::unsetenv("TOPOMATCH_THREE_JS"); }
+    } unset;
+    const std::string torus = kData + "/torus.off", two = kData + "/double_torus.off", ball = kData + "/sphere.off";
+    // A torus onto a double torus as they are: an uncertain choice, so a rival map beside the map.
+    auto r = runCli("match " + torus + " " + two + " -o " + (dir / "m.txt") + " --side none --view " + (dir / "p.html") +
+                        " --json " + (dir / "m.json") + " -q",
+                    dir);
+    REQUIRE(r.code == 0);
+    REQUIRE(std::filesystem::exists(dir / "m.rival.txt"));
+    const Mesh a = readMesh(torus), b = readMesh(two);
+    const std::vector<int> map = readMap(dir / "m.txt", a.vertices.size(), b.vertices.size()),
+                           rival = readMap(dir / "m.rival.txt", a.vertices.size(), b.vertices.size());
+    CHECK(map != rival);
+    const auto report = nlohmann::json::parse(testutil::readFile(dir / "m.json"));
+    CHECK(report["rival_map"] == dir / "m.rival.txt");
+    CHECK(report["view"] == dir / "p.html");
+    auto page = testutil::pageData(testutil::readFile(dir / "p.html"));
+    REQUIRE(!page.is_null());
+    CHECK(testutil::decoded<int>(page["map_input"]) == map);
+    CHECK(testutil::decoded<int>(page["rival"]["map_input"]) == rival);
+    // `view` reads the same from the files, the rival from beside the map.
+    r = runCli("view " + torus + " " + two + " " + (dir / "m.txt") + " -o " + (dir / "v.html") + " --json " + (dir / "v.json"), dir);
+    REQUIRE(r.code == 0);
+    CHECK(r.out.find("v.html") != std::string::npos);
+    page = testutil::pageData(testutil::readFile(dir / "v.html"));
+    CHECK(testutil::decoded<int>(page["rival"]["map_input"]) == rival);
+    CHECK(testutil::decoded<float>(page["anchors"]).size() == 6 * 80);
+    CHECK(page["errors"].is_null());
+    // A later map without a rival takes the old rival away.
+    r = runCli("match " + torus + " " + two + " -o " + (dir / "m.txt") + " --side none --refine none -q", dir);
+    REQUIRE(r.code == 0);
+    CHECK(!std::filesystem::exists(dir / "m.rival.txt"));
+    // With a ground truth, the error per vertex: a sphere onto itself mapped as it is scores 0.
+    r = runCli("match " + ball + " " + ball + " -o " + (dir / "s.txt") + " --side none --refine none -q", dir);
+    REQUIRE(r.code == 0);
+    r = runCli("view " + ball + " " + ball + " " + (dir / "s.txt") + " -o " + (dir / "s.html") + " --gt identity -q", dir);
+    REQUIRE(r.code == 0);
+    page = testutil::pageData(testutil::readFile(dir / "s.html"));
+    const std::vector<float> errors = testutil::decoded<float>(page["errors"]);
+    REQUIRE(errors.size() == readMesh(ball).vertices.size());
+    const std::vector<int> self = readMap(dir / "s.txt", errors.size(), errors.size());
+    for (std::size_t v = 0; v < errors.size(); v += 97) {
+        const bool exact = self[v] == int(v), zero = errors[v] < 1e-9f;
+        CHECK(zero == exact);
+    }
+    // batch --report: the table and a page per pair.
+    std::ofstream(dir / "pairs.txt") << ball << " " << ball << " ball identity\n" << torus << " " << two << " rings\n";
+    r = runCli("batch " + (dir / "pairs.txt") + " --out-dir " + (dir / "b") + " --side none --refine none --report -q", dir);
+    REQUIRE(r.code == 0);
+    const std::string index = testutil::readFile(dir / "b/index.html");
+    CHECK(index.find("href=\"view/ball.html\"") != std::string::npos);
+    CHECK(index.find("href=\"view/rings.html\"") != std::string::npos);
+    CHECK(index.find("data:image/png;base64,") != std::string::npos);
+    page = testutil::pageData(testutil::readFile(dir / "b/view/ball.html"));
+    CHECK(!page["errors"].is_null());
+    CHECK(page["rival"].is_null());
+    // A pair whose map was spoilt since: its row says why it has no page, the others keep theirs.
+    std::ofstream(dir / "b/rings.txt") << "0 not-a-vertex\n";
+    r = runCli("batch " + (dir / "pairs.txt") + " --out-dir " + (dir / "b") + " --side none --refine none --merge --report -q", dir);
+    CHECK(r.code == 0);
+    const std::string again = testutil::readFile(dir / "b/index.html");
+    CHECK(again.find("href=\"view/ball.html\"") != std::string::npos);
+    CHECK(again.find("href=\"view/rings.html\"") == std::string::npos);
+    CHECK(again.find("no page: ") != std::string::npos);
+}

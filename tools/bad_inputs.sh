@@ -42,6 +42,7 @@ printf '0\n5\n99999\n' > in/lbig.txt
 printf '0\nfive\n9\n' > in/lword.txt
 
 printf 'ring.off ball.off\nball.off ring.off\n' > in/pairs.tsv
+printf '0 1\n1 999999\n' > in/far.txt
 
 failed=0
 # row EXPECTED_EXIT EXPECTED_FILES_LEFT DESCRIPTION ARGS...: out/ is emptied first; the inputs in
@@ -134,4 +135,18 @@ row 2 0 "eval: missing map" eval --source in/ball.off --target in/ring.off --map
 row 2 0 "eval: source and target swapped" eval --source in/ring2.off --target in/ring.off --map in/rings.txt --gt identity
 row 2 0 "eval: a map of other meshes" eval --source in/ball.off --target "$data/double_torus.off" --map in/map.txt --gt identity
 row 2 0 "eval: --json onto the map" eval --source in/ball.off --target in/ring.off --map in/map.txt --gt identity --json in/map.txt
+row 2 0 "view: a map of other meshes" view in/ball.off "$data/double_torus.off" in/map.txt -o out/p.html
+row 2 0 "view: source and target swapped" view in/ring2.off in/ring.off in/rings.txt -o out/p.html
+row 2 0 "view: a map index outside the target" view in/ball.off in/ring.off in/far.txt -o out/p.html
+row 2 0 "view: missing map" view in/ball.off in/ring.off in/nosuch.txt -o out/p.html
+row 2 0 "view: the page not .html" view in/ball.off in/ring.off in/map.txt -o out/p.txt
+row 2 0 "view: a page the system refuses" view in/ball.off in/ring.off in/map.txt -o /sys/topomatch.html
+row 2 0 "view: the page's folder is a file" view in/ball.off in/ring.off in/map.txt -o in/ball.off/p.html
+row 2 0 "view: the page where nothing may be written" view in/ball.off in/ring.off in/map.txt -o /proc/topomatch/p.html
+row 2 0 "view: a bad ground truth" view in/ball.off in/ring.off in/map.txt -o out/p.html --gt vts:in/nosuch.vts,in/l3.txt
+TOPOMATCH_THREE_JS=in/nosuch.js row 2 0 "view: no three.js" view in/ball.off in/ring.off in/map.txt -o out/p.html
+row 2 0 "match: --view not .html" match in/ball.off in/ring.off -o out/m.txt --view out/p.txt
+TOPOMATCH_THREE_JS=in/nosuch.js row 2 0 "match: --view without three.js" match in/ball.off in/ring.off -o out/m.txt --view out/p.html
+TOPOMATCH_THREE_JS=in/nosuch.js row 2 0 "batch: --report without three.js" batch in/pairs.tsv --out-dir out --report
+row 2 0 "batch: --json onto the report's index.html" batch in/pairs.tsv --out-dir out --report --json out/index.html
 exit $failed

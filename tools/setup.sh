@@ -10,7 +10,8 @@ cd "$(dirname "$0")/.."
 
 PACKAGES="cmake ninja-build g++ libopenvdb-dev libboost-iostreams-dev libtbb-dev libeigen3-dev
           libopenmesh-dev libcli11-dev doctest-dev nlohmann-json3-dev libspectra-dev libnanoflann-dev
-          pybind11-dev python3-dev python3-numpy python3-pytest python3-imath"
+          pybind11-dev python3-dev python3-numpy python3-pytest python3-imath libjs-three"
+# libjs-three: three.js, inlined into the pages of `topomatch view` (and match --view, batch --report).
 # python3-imath: not used, but Imath's CMake files name its library, and without it CMake prints a
 # ten-line warning that looks like a failure.
 
@@ -58,7 +59,7 @@ mkdir -p "$demo"
 "$tm" field data/figure_glued.off -o "$demo/figure_glued.vdb" --json "$demo/field.json"
 "$tm" levels "$demo/figure_glued.vdb" --step 0.05 --out-dir "$demo/levels" --json "$demo/levels.json"
 "$tm" match data/figure_glued.off data/figure_free.off -o "$demo/map.txt" --out-dir "$demo/pictures" \
-  --json "$demo/match.json"
+  --view "$demo/pair.html" --json "$demo/match.json"
 # Scored against the pair's ground truth by construction (data/figure_*.vts).
 "$tm" eval --source data/figure_glued.off --target data/figure_free.off --map "$demo/map.txt" \
   --gt vts:data/figure_glued.vts,data/figure_free.vts --json "$demo/eval.json"
@@ -67,5 +68,6 @@ echo "demo outputs, in $(pwd)/$demo:"
 echo "  figure_glued.vdb    the deflation field (grids 'sdf' and 'density'; Blender, Houdini)"
 echo "  levels/level_T.ply  its level surfaces, every 0.05 in t (MeshLab, Blender)"
 echo "  map.txt             the dense map figure_glued -> figure_free (map.sparse.txt: the samples)"
+echo "  pair.html           the map in a browser: both shapes, click a point to see its image (offline)"
 echo "  pictures/           both meshes coloured by the map, the matched level surfaces, matches.ply"
 echo "  *.json              the reports of the four commands (eval.json: the map's error against the truth)"

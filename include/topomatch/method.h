@@ -238,6 +238,10 @@ std::string describeResult(const MethodResult& r);
 /// source])", or empty when the result was not refined (describeResult() ends with it).
 std::string describeRefinement(const MethodResult& r);
 
+/// "rival map (the global choice is uncertain): the start 'S', x % behind the winner 'W'": the
+/// line that heads MAP.rival.txt's comments and names the rival in a page (viewer.h).
+std::string rivalMapNote(const MethodResult& r);
+
 /// Writes the dense map to `mapPath` and the sparse one to sparseMapPath(mapPath) (design §8),
 /// each atomically, under the given `#` comment lines; and the rival's map to
 /// rivalMapPath(mapPath) when the choice is uncertain (else any file of that name is removed).

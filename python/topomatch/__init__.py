@@ -85,8 +85,9 @@ def match(V1, F1, V2, F2, *, side=_D["side"], level_policy=_D["level_policy"], l
     progress: called as progress(stage) as each stage begins.
 
     Returns a dict: "found" (False: no comparable levels, see "suggestion"), "dense" (int64 array,
-    the target vertex of each source vertex), "sparse" ((k, 2) array of matched samples),
-    "report" (dict, the figures of `match --json`), "warnings" (list of str).
+    the target vertex of each source vertex), "rival" (the same for the rival map when the
+    refinement's choice is uncertain, as MAP.rival.txt; else None), "sparse" ((k, 2) array of
+    matched samples), "report" (dict, the figures of `match --json`), "warnings" (list of str).
     """
     V1, F1 = _mesh(V1, F1, "source")
     V2, F2 = _mesh(V2, F2, "target")

@@ -11,6 +11,7 @@
 #include "topomatch/pictures.h"
 #include "topomatch/sampling.h"
 #include "topomatch/progress.h"
+#include "topomatch/viewer.h"
 #include "topomatch/voxelize.h"
 
 #include <CLI/CLI.hpp>
@@ -59,7 +60,7 @@ struct LevelsArgs {
 };
 
 struct MatchArgs {
-    std::string source, target, output, cache, outDir, landmarks;
+    std::string source, target, output, cache, outDir, landmarks, view;
     // The library's defaults (the option structs of method.h).
     std::string side = sideModeName(MethodOptions{}.side), distance = distanceName(MatchOptions{}.distance),
                 levelPolicy = levelPolicyName(LevelStageOptions{}.policy),
@@ -74,10 +75,15 @@ struct BatchArgs {
     std::string pairs;
     MatchArgs method; ///< outDir: the batch's directory; cache: its field cache
     int jobs = 1;
-    bool pictures = false, merge = false, list = false;
+    bool pictures = false, merge = false, list = false, report = false;
     std::size_t evalVertices = 0;
     std::string shard;        ///< --shard I/N
     std::size_t shards = 0;   ///< --shards N (the index from the array task's environment)
+};
+
+struct ViewArgs {
+    std::string source, target, map, output, gt;
+    std::size_t displayVertices = ViewerOptions{}.display_vertices, maxVertices = 0;
 };
 
 struct EvalArgs {
@@ -233,8 +239,12 @@ int runMatch(const MatchArgs& a, const Common& c) {
         requireInputFile(landmarksB, "landmark file");
     }
     // Every output, checked before any work: none may replace an input or another output.
-    std::vector<std::string> outputs = {a.output, sparseMapPath(a.output), c.json};
+    std::vector<std::string> outputs = {a.output, sparseMapPath(a.output), rivalMapPath(a.output), c.json, a.view};
     addPictureFiles(outputs, a.outDir);
+    if (!a.view.empty()) {
+        if (fs::path(a.view).extension() != ".html") throw InputError(a.view + ": the page must end in .html");
+        findThreeJs(); // before any work
+    }
     std::vector<std::string> inputs = {a.source, a.target};
     if (!landmarksA.empty()) inputs.insert(inputs.end(), {landmarksA, landmarksB});
     checkOutputs(outputs, inputs);
@@ -288,6 +298,8 @@ int runMatch(const MatchArgs& a, const Common& c) {
         append(j, cli::methodReport(r, a.distance));
         j["map"] = r.found ? Json(a.output) : Json(nullptr);
         j["sparse_map"] = r.found ? Json(sparseMapPath(a.output)) : Json(nullptr);
+        j["rival_map"] = r.found && r.refined && !r.refinement.rival_dense.empty() ? Json(rivalMapPath(a.output)) : Json(nullptr);
+        j["view"] = r.found && !a.view.empty() ? Json(a.view) : Json(nullptr);
         j["fields_computed"] = cache.computed();
         j["fields_reused"] = cache.reused();
         j["seconds_total"] = cli::stageSeconds(p)["total"];
@@ -307,12 +319,30 @@ int runMatch(const MatchArgs& a, const Common& c) {
                                          describeResult(r) + ", distance " + a.distance};
     for (const std::string& line : mapMeshComments(a.source, source, a.target, target)) comments.push_back(line);
     comments.push_back("source_vertex target_vertex (0-based)");
+    // The page first: should it fail, no map is left behind either. Its notes are what `view`
+    // reads from the files: the map's description and the rival's line.
+    std::string page;
+    if (!a.view.empty()) {
+        ViewerMaps maps;
+        maps.dense = r.dense;
+        for (std::size_t k = 0; k < r.source_samples.size(); ++k) maps.anchors.emplace_back(r.source_samples[k], r.target_samples[k]);
+        ViewerOptions vo;
+        vo.title = fs::path(a.source).filename().string() + " → " + fs::path(a.target).filename().string();
+        vo.notes.push_back(comments[1]);
+        if (r.refined && !r.refinement.rival_dense.empty()) {
+            maps.rival = r.refinement.rival_dense;
+            maps.rival_note = rivalMapNote(r);
+            vo.notes.push_back(maps.rival_note);
+        }
+        page = viewerPage(source, target, maps, vo);
+    }
     writeMethodMaps(a.output, r, comments);
     if (!a.outDir.empty()) {
         const bool levels = r.side != "none";
         writePictures(a.outDir, source, target, r.dense, r.source_samples, r.target_samples,
                       levels ? &r.source_surface : nullptr, levels ? &r.target_surface : nullptr);
     }
+    if (!a.view.empty()) writeTextFile(a.view, page);
     p.end();
 
     if (!c.json.empty()) report();
@@ -329,11 +359,21 @@ int runMatch(const MatchArgs& a, const Common& c) {
     return 0;
 }
 
+/// batch --report: OUT_DIR/index.html and the pair pages (viewer.h).
+void writeReport(const std::vector<BatchPair>& pairs, const BatchSummary& s, const BatchOptions& o, Progress& p) {
+    p.begin("report");
+    const std::size_t pages = writeBatchReport(pairs, s, o);
+    p.end(std::to_string(pages) + " pair pages");
+    p.message((fs::path(o.out_dir) / "index.html").string() + ": the report of " + std::to_string(s.pairs.size()) +
+              " pairs, a page for each in " + (fs::path(o.out_dir) / "view").string());
+}
+
 int runBatch(const BatchArgs& a, const Common& c) {
     if (fs::exists(a.method.outDir) && !fs::is_directory(a.method.outDir))
         throw InputError(a.method.outDir + ": is a file, not a folder");
     const std::vector<BatchPair> pairs = readPairs(a.pairs);
     checkOutputs({c.json}, {a.pairs});
+    if (a.report) findThreeJs(); // before any work
     BatchOptions o;
     o.pairs_file = a.pairs;
     if (a.merge) {
@@ -354,6 +394,8 @@ int runBatch(const BatchArgs& a, const Common& c) {
     o.cache_dir = a.method.cache.empty() ? (fs::path(a.method.outDir) / "cache").string() : a.method.cache;
     o.jobs = a.jobs;
     o.pictures = a.pictures;
+    if (a.report) // the report's files, checked with the batch's (none may replace an input)
+        for (const std::string& f : reportFiles(pairs, o.out_dir)) o.extra_outputs.push_back(f);
     o.eval_vertices = a.evalVertices;
     Progress p(c.quiet);
     if (a.merge) {
@@ -367,6 +409,7 @@ int runBatch(const BatchArgs& a, const Common& c) {
         for (const auto& r : s.pairs)
             if (r.status == "error" || r.status == "missing")
                 std::fprintf(stderr, "topomatch: %s: %s: %s\n", r.name.c_str(), r.status.c_str(), r.message.c_str());
+        if (a.report) writeReport(pairs, s, o, p);
         return s.failed + s.no_levels + s.missing > 0 ? 1 : 0;
     }
     std::size_t mine = pairs.size();
@@ -426,6 +469,11 @@ int runBatch(const BatchArgs& a, const Common& c) {
     };
     const BatchSummary s = runBatch(pairs, o);
     p.clear();
+    // A shard has only its own pairs: the report of them all comes with --merge.
+    if (a.report && o.shard_count > 1)
+        p.message("batch: --report: the report of the whole list is written by --merge, after the shards");
+    else if (a.report)
+        writeReport(pairs, s, o, p);
     if (copy) writeTextFile(c.json, readTextFile(summary)); // the summary again, where asked
     if (!c.quiet)
         std::printf("%s: %zu pairs (%zu resumed, %zu without comparable levels, %zu failed); fields solved %zu, "
@@ -442,6 +490,16 @@ int runBatch(const BatchArgs& a, const Common& c) {
     for (const auto& r : s.pairs)
         if (r.status == "error") std::fprintf(stderr, "topomatch: %s: %s\n", r.name.c_str(), r.message.c_str());
     return s.failed + s.no_levels > 0 ? 1 : 0;
+}
+
+/// The head of the reports of the commands that read a map (eval, view).
+Json mapReport(const char* command, const std::string& source, const std::string& target, const std::string& map) {
+    Json j;
+    j["command"] = command;
+    j["source"] = source;
+    j["target"] = target;
+    j["map"] = map;
+    return j;
 }
 
 int runEval(const EvalArgs& a, const Common& c) {
@@ -475,11 +533,7 @@ int runEval(const EvalArgs& a, const Common& c) {
     if (e.evaluated == 0) throw InputError(a.map + ": no mapped vertex has ground truth");
     makeOutputDirectories({c.json});
     if (!c.json.empty()) {
-        Json j;
-        j["command"] = "eval";
-        j["source"] = a.source;
-        j["target"] = a.target;
-        j["map"] = a.map;
+        Json j = mapReport("eval", a.source, a.target, a.map);
         j["gt"] = a.gt;
         append(j, cli::evaluationReport(e, gt.hasSymmetric()));
         j["seconds"] = cli::stageSeconds(p);
@@ -490,6 +544,47 @@ int runEval(const EvalArgs& a, const Common& c) {
                     "allowed %.4f) of sqrt(area); D_grd %.4g = %.3f r\n",
                     a.map.c_str(), e.evaluated_vertices, source.vertices.size(), e.evaluated, e.mean_error,
                     e.mean_error_sym, e.D_grd, e.D_grd_normalized);
+    return 0;
+}
+
+int runView(const ViewArgs& a, const Common& c) {
+    if (fs::path(a.output).extension() != ".html") throw InputError(a.output + ": the page must end in .html");
+    std::vector<std::string> inputs = {a.source, a.target};
+    for (const std::string& f : viewerMapFiles(a.map)) inputs.push_back(f);
+    if (!a.gt.empty())
+        for (const std::string& f : groundTruthFiles(a.gt)) inputs.push_back(f);
+    checkOutputs({a.output, c.json}, inputs);
+    requireInputFile(a.map, "map");
+    const std::string three = findThreeJs();
+    Progress p(c.quiet);
+    p.begin("read");
+    const Mesh source = readMesh(a.source), target = readMesh(a.target);
+    ViewerOptions vo;
+    vo.title = fs::path(a.source).filename().string() + " → " + fs::path(a.target).filename().string();
+    vo.display_vertices = a.displayVertices;
+    vo.three_js = three;
+    const ViewerMaps maps = readViewerMaps(a.map, a.source, source, a.target, target, a.gt, a.maxVertices, vo.notes);
+    p.end();
+    p.begin("page");
+    const std::string page = viewerPage(source, target, maps, vo);
+    makeOutputDirectories({a.output, c.json});
+    writeTextFile(a.output, page);
+    p.end();
+    if (!c.json.empty()) {
+        Json j = mapReport("view", a.source, a.target, a.map);
+        j["output"] = a.output;
+        j["gt"] = a.gt.empty() ? Json(nullptr) : Json(a.gt);
+        j["bytes"] = page.size();
+        j["sparse_matches"] = maps.anchors.size();
+        j["rival"] = !maps.rival.empty();
+        j["errors"] = !maps.errors.empty();
+        j["seconds"] = cli::stageSeconds(p);
+        writeTextFile(c.json, j.dump(2) + "\n");
+    }
+    if (!c.quiet)
+        std::printf("%s: %.1f MB page (%zu and %zu vertices, %zu sparse matches%s%s): open it in a browser\n", a.output.c_str(),
+                    double(page.size()) / 1e6, source.vertices.size(), target.vertices.size(), maps.anchors.size(),
+                    maps.rival.empty() ? "" : ", the rival map", maps.errors.empty() ? "" : ", the error per vertex");
     return 0;
 }
 
@@ -780,6 +875,7 @@ int main(int argc, char** argv) {
     match->add_option("--out-dir", ma.outDir,
                       "write the level surfaces, both meshes coloured by the map and the sample matches (PLY/OBJ)");
     match->add_option("--cache", ma.cache, "reuse fields stored in this directory (by mesh content), and store new ones");
+    match->add_option("--view", ma.view, "also write the map as a page to open in a browser (PAGE.html; see 'view')");
     addCommon(match, common);
 
     BatchArgs ba;
@@ -802,6 +898,8 @@ int main(int argc, char** argv) {
     batch->add_flag("--list", ba.list, "print the names of the pairs this run (or this shard) would match, and stop");
     batch->add_option("--eval-vertices", ba.evalVertices,
                       "score at most this many vertices of each pair with TRUTH, evenly by index (default: all)");
+    batch->add_flag("--report", ba.report,
+                    "also write OUT_DIR/index.html, a table of the pairs linking a page per pair (OUT_DIR/view/)");
     addMethodOptions(batch, ba.method);
     addCommon(batch, common);
 
@@ -816,6 +914,20 @@ int main(int argc, char** argv) {
     eval->add_option("--max-vertices", ea.maxVertices,
                      "score every k-th vertex with ground truth so that at most this many are scored (default: all)");
     addCommon(eval, common);
+
+    ViewArgs va;
+    auto* view = app.add_subcommand("view", "a map as one HTML page to open in a browser (both shapes, coloured by the map)");
+    view->add_option("SOURCE", va.source, "source mesh")->required();
+    view->add_option("TARGET", va.target, "target mesh")->required();
+    view->add_option("MAP", va.map, "MAP.txt written by 'topomatch match' (MAP.sparse.txt and MAP.rival.txt beside it are shown too)")
+        ->required();
+    view->add_option("-o,--output", va.output, "the page, PAGE.html (self-contained: works offline)")->required();
+    view->add_option("--gt", va.gt, "ground truth, as for eval: also show the error per vertex");
+    view->add_option("--max-vertices", va.maxVertices, "with --gt: score at most this many vertices (default: all)");
+    view->add_option("--display-vertices", va.displayVertices,
+                     "meshes above this many vertices are shown decimated" + byDefault(double(ViewerOptions{}.display_vertices)))
+        ->check(CLI::Range(std::size_t(100), std::size_t(5000000)));
+    addCommon(view, common);
 
     try {
         app.parse(argc, argv);
@@ -846,6 +958,7 @@ int main(int argc, char** argv) {
         if (*levels) return runLevels(la, common);
         if (*match) return runMatch(ma, common);
         if (*eval) return runEval(ea, common);
+        if (*view) return runView(va, common);
         if (*batch) return runBatch(ba, common);
     } catch (const InputError& e) {
         std::fprintf(stderr, "topomatch: %s\n", e.what());

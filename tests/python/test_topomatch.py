@@ -78,6 +78,19 @@ def test_field_written_and_read_back(tmp_path):
         f.write(tmp_path / "t.txt")
 
 
+def test_an_uncertain_choice_gives_the_rival_map_as_the_command_line_writes_it(tmp_path):
+    # A torus onto a double torus as they are: two maps fit within 5 %.
+    a, b = os.path.join(DATA, "torus.off"), os.path.join(DATA, "double_torus.off")
+    out = tmp_path / "map.txt"
+    subprocess.run([CLI, "match", a, b, "-o", str(out), "--side", "none", "-q"], check=True)
+    V1, F1 = topomatch.read_mesh(a)
+    V2, F2 = topomatch.read_mesh(b)
+    r = topomatch.match(V1, F1, V2, F2, side="none")
+    assert r["report"]["refine"]["uncertain"]
+    assert np.array_equal(r["rival"], read_map(str(out).replace(".txt", ".rival.txt"), len(V1)))
+    assert not np.array_equal(r["rival"], r["dense"])
+
+
 def test_match_gives_the_command_line_s_map_byte_for_byte(tmp_path):
     out = tmp_path / "map.txt"
     a, b = os.path.join(DATA, "figure_glued.off"), os.path.join(DATA, "figure_free.off")
@@ -99,6 +112,7 @@ def test_match_gives_the_command_line_s_map_byte_for_byte(tmp_path):
     ref = rep["refine"]
     assert ref["uncertain"] == (ref["margin"] is not None and ref["margin"] < 0.05)
     assert ref["uncertain"] == any("global choice is uncertain" in w for w in r["warnings"])
+    assert (r["rival"] is not None) == ref["uncertain"] == os.path.exists(str(out).replace(".txt", ".rival.txt"))
     assert all(h["map_distance"] is None or h["map_distance"] >= 0 for h in ref["hypotheses"])
     assert "refine" in stages and stages[0] == "inner fields"
     # Every option the same, defaults included (the canonical text of both).
