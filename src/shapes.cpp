@@ -107,7 +107,9 @@ double torusDistance(const Eigen::Vector3d& p, double R, double r) {
 }
 } // namespace
 
-std::vector<Capsule> figureCapsules(bool glued) {
+std::vector<Capsule> figureCapsules(bool glued) { return figureCapsules(glued ? FigurePose::HandsOnHips : FigurePose::Free); }
+
+std::vector<Capsule> figureCapsules(FigurePose pose) {
     using V = Eigen::Vector3d;
     const double leg = 0.09, arm = 0.07;
     std::vector<Capsule> c = {
@@ -116,11 +118,18 @@ std::vector<Capsule> figureCapsules(bool glued) {
         {V(-0.1, 0, 0.9), V(-0.15, 0, 0.0), leg}, // legs
         {V(0.1, 0, 0.9), V(0.15, 0, 0.0), leg},
     };
-    if (glued) {
+    if (pose == FigurePose::HandsOnHips) {
         c.push_back({V(-0.2, 0, 1.4), V(-0.42, 0, 1.1), arm}); // upper arms
         c.push_back({V(0.2, 0, 1.4), V(0.42, 0, 1.1), arm});
         c.push_back({V(-0.42, 0, 1.1), V(-0.2, 0, 0.8), arm}); // forearms onto the hips
         c.push_back({V(0.42, 0, 1.1), V(0.2, 0, 0.8), arm});
+    } else if (pose == FigurePose::ArmsAlongTorso) {
+        // Straight down the torso's sides (its surface at |x| = 0.17), each arm's axis 0.22 out:
+        // sunk 0.02 into the torso from the shoulder to below the hips' top.
+        c.push_back({V(-0.2, 0, 1.4), V(-0.22, 0, 1.1), arm}); // upper arms
+        c.push_back({V(0.2, 0, 1.4), V(0.22, 0, 1.1), arm});
+        c.push_back({V(-0.22, 0, 1.1), V(-0.22, 0, 0.78), arm}); // forearms
+        c.push_back({V(0.22, 0, 1.1), V(0.22, 0, 0.78), arm});
     } else {
         c.push_back({V(-0.2, 0, 1.4), V(-0.5, 0, 1.05), arm});
         c.push_back({V(0.2, 0, 1.4), V(0.5, 0, 1.05), arm});
@@ -148,8 +157,13 @@ FigurePart figurePartOf(const Eigen::Vector3d& p, const std::vector<Capsule>& ca
 }
 
 std::vector<int> figureCorrespondence(const Mesh& from, bool fromGlued, const Mesh& to, bool toGlued, bool mirrored) {
+    const auto pose = [](bool glued) { return glued ? FigurePose::HandsOnHips : FigurePose::Free; };
+    return figureCorrespondence(from, pose(fromGlued), to, pose(toGlued), mirrored);
+}
+
+std::vector<int> figureCorrespondence(const Mesh& from, FigurePose fromPose, const Mesh& to, FigurePose toPose, bool mirrored) {
     using V = Eigen::Vector3d;
-    const auto ca = figureCapsules(fromGlued), cb = figureCapsules(toGlued);
+    const auto ca = figureCapsules(fromPose), cb = figureCapsules(toPose);
     // A capsule's axis and a frame across it: y made perpendicular to the axis (x where the
     // axis runs along y).
     struct Frame {

@@ -26,10 +26,10 @@ namespace testutil {
 /// with their feet and nose, so a half turn, which sends the left arm to the right one, is
 /// no isometry: the map must keep left and right.
 inline double partAgreement(const topomatch::Mesh& a, const topomatch::Mesh& b, const std::vector<int>& map,
-                            bool aGlued, bool bGlued, int upTo = topomatch::LeftFoot, bool mirrored = false,
-                            int from = topomatch::Torso) {
+                            topomatch::FigurePose aPose, topomatch::FigurePose bPose, int upTo = topomatch::LeftFoot,
+                            bool mirrored = false, int from = topomatch::Torso) {
     using namespace topomatch;
-    const auto pa = figureCapsules(aGlued), pb = figureCapsules(bGlued);
+    const auto pa = figureCapsules(aPose), pb = figureCapsules(bPose);
     std::size_t same = 0, counted = 0;
     for (std::size_t v = 0; v < a.vertices.size(); ++v) {
         const FigurePart s = figurePartOf(a.vertices[v], pa), t = figurePartOf(b.vertices[std::size_t(map[v])], pb);
@@ -38,6 +38,15 @@ inline double partAgreement(const topomatch::Mesh& a, const topomatch::Mesh& b, 
         same += (mirrored ? mirroredPart(s) : s) == t;
     }
     return double(same) / double(std::max<std::size_t>(counted, 1));
+}
+
+/// The same with glued meaning the hands on the hips, and otherwise free.
+inline double partAgreement(const topomatch::Mesh& a, const topomatch::Mesh& b, const std::vector<int>& map,
+                            bool aGlued, bool bGlued, int upTo = topomatch::LeftFoot, bool mirrored = false,
+                            int from = topomatch::Torso) {
+    using topomatch::FigurePose;
+    return partAgreement(a, b, map, aGlued ? FigurePose::HandsOnHips : FigurePose::Free,
+                         bGlued ? FigurePose::HandsOnHips : FigurePose::Free, upTo, mirrored, from);
 }
 
 /// A fresh directory removed at scope exit.

@@ -184,4 +184,22 @@ TEST_CASE("the figures' ground truth by construction: the identity on one figure
     CHECK(vts(data + "/figure_glued.vts") == all);
     CHECK(vts(data + "/figure_free.vts") == figureCorrespondence(glued, true, free, false));
     CHECK(vts(data + "/figure_free.sym.vts") == figureCorrespondence(glued, true, free, false, true));
+    // The figure with its arms pressed along its torso: the same kind of truth onto the free one.
+    const Mesh fused = readMesh(data + "/figure_arms_fused.off");
+    CHECK(analyzeTopology(fused).genus == 0);
+    CHECK(analyzeTopology(fused).components == 1);
+    all.resize(fused.vertices.size());
+    for (std::size_t v = 0; v < all.size(); ++v) all[v] = int(v);
+    CHECK(vts(data + "/figure_arms_fused.vts") == all);
+    const std::vector<int> image = figureCorrespondence(fused, FigurePose::ArmsAlongTorso, free, FigurePose::Free);
+    CHECK(vts(data + "/figure_arms_fused_free.vts") == image);
+    CHECK(vts(data + "/figure_arms_fused_free.sym.vts") ==
+          figureCorrespondence(fused, FigurePose::ArmsAlongTorso, free, FigurePose::Free, true));
+    // Each fused vertex lands on the same part of the free figure.
+    std::size_t same = 0;
+    const auto pf = figureCapsules(FigurePose::ArmsAlongTorso), pg = figureCapsules(FigurePose::Free);
+    for (std::size_t v = 0; v < fused.vertices.size(); ++v)
+        same += figurePartOf(fused.vertices[v], pf) == figurePartOf(free.vertices[std::size_t(image[v])], pg);
+    MESSAGE("fused onto free, on the same part: " << same << " of " << fused.vertices.size());
+    CHECK(double(same) > 0.95 * double(fused.vertices.size()));
 }

@@ -3,6 +3,7 @@
 #include "topomatch/method.h"
 #include "topomatch/field.h"
 
+#include "topomatch/evaluate.h"
 #include "topomatch/io.h"
 #include "topomatch/shapes.h"
 #include "helpers.h"
@@ -482,4 +483,38 @@ TEST_CASE("the options' canonical text: every option named once, any change of o
     padded.fields.padding = 0.2;
     CHECK(sweepKey(m, Side::Inner, padded) == sweepKey(m, Side::Inner, base));
     CHECK(sweepKey(m, Side::Outer, padded) != sweepKey(m, Side::Outer, base));
+}
+
+TEST_CASE("arms pressed along the torso: glued with no handle so matched as they are and the refinement maps them" *
+          doctest::test_suite("slow")) {
+    // data/figure_arms_fused.off: the capsule figure with its arms sunk 0.02 into its torso's
+    // sides along their whole length (FigurePose::ArmsAlongTorso): genus 0 as the free figure.
+    // Its deflation does not free the arms (they sink into the torso first: every level of
+    // genus 0 and one component), so the side rule matches the inputs as they are, and the
+    // map is the refinement's. Truth by construction (make_shapes).
+    const Mesh fused = readMesh(kData + "/figure_arms_fused.off"), free = readMesh(kData + "/figure_free.off");
+    const GroundTruth gt = parseGroundTruth("vts:" + kData + "/figure_arms_fused.vts," + kData + "/figure_arms_fused_free.vts",
+                                            kData + "/figure_arms_fused.off", kData + "/figure_free.off",
+                                            fused.vertices.size(), free.vertices.size());
+    REQUIRE(gt.source.size() == fused.vertices.size());
+    MethodOptions o;
+    const MethodResult r = matchShapes(fused, free, o);
+    REQUIRE(r.found);
+    CHECK(r.levels.genus == 0);
+    CHECK(r.levels.source_t == 0.0);
+    checkMap(r, fused, free);
+    const double refined = evaluateMap(free, r.dense, gt, 0.0, 2000).mean_error;
+    o.refine.method = RefineMethod::None;
+    const MethodResult paper = matchShapes(fused, free, o);
+    const double unrefined = evaluateMap(free, paper.dense, gt, 0.0, 2000).mean_error;
+    MESSAGE("fused arms onto free arms: refined " << refined << ", the paper's map " << unrefined);
+    // Measured 0.0151 and 0.1356 (2000 vertices scored; all 5968: 0.0152 and 0.1354, 2026-12-25).
+    CHECK(refined < 0.03);
+    CHECK(unrefined > 0.1);
+    // The arms on the arms of their own side.
+    const double arms = partAgreement(fused, free, r.dense, FigurePose::ArmsAlongTorso, FigurePose::Free, LeftFoot, false, LeftUpperArm);
+    const double swapped = partAgreement(fused, free, r.dense, FigurePose::ArmsAlongTorso, FigurePose::Free, LeftFoot, true, LeftUpperArm);
+    MESSAGE("arms on their parts " << arms << ", on the other side's " << swapped); // measured 0.82 and 0
+    CHECK(arms > 0.7);
+    CHECK(swapped < 0.05);
 }

@@ -54,6 +54,16 @@ int main(int argc, char** argv) {
         vts(dir + "/figure_glued.vts", all);
         vts(dir + "/figure_free.vts", figureCorrespondence(glued, true, free, false));
         vts(dir + "/figure_free.sym.vts", figureCorrespondence(glued, true, free, false, true));
+        // The figure with its arms pressed along its torso (glued, genus 0 like the free one),
+        // and its truth onto the free figure: vts:figure_arms_fused.vts,figure_arms_fused_free.vts.
+        const Mesh fused = makeCapsuleUnion(figureCapsules(FigurePose::ArmsAlongTorso), 0.025);
+        writeMesh(dir + "/figure_arms_fused.off", fused);
+        std::vector<int> allFused(fused.vertices.size());
+        for (std::size_t v = 0; v < allFused.size(); ++v) allFused[v] = int(v);
+        vts(dir + "/figure_arms_fused.vts", allFused);
+        vts(dir + "/figure_arms_fused_free.vts", figureCorrespondence(fused, FigurePose::ArmsAlongTorso, free, FigurePose::Free));
+        vts(dir + "/figure_arms_fused_free.sym.vts",
+            figureCorrespondence(fused, FigurePose::ArmsAlongTorso, free, FigurePose::Free, true));
     } catch (const std::exception& e) {
         std::fprintf(stderr, "make_shapes: %s\n", e.what());
         return 1;

@@ -30,9 +30,17 @@ struct Capsule {
 /// order of FigurePart (left, x < 0, before right). The tail breaks the front/back symmetry for
 /// geodesic distances too, so that no half turn (orientation kept) maps the figure onto
 /// itself and its left arm cannot pass for its right one.
-/// glued: the forearms bent onto the hips (genus 2); otherwise hanging free (genus 0).
+/// Its poses, each a class of topological noise (or none):
+///   Free            the arms hanging free (genus 0)
+///   HandsOnHips     the forearms bent onto the hips: two handles (genus 2), glued where they touch
+///   ArmsAlongTorso  the arms hanging straight, pressed into the torso's sides along their whole
+///                   length: glued, yet no handle (genus 0, as the free figure); what the genus
+///                   alone cannot tell from a clean shape (issue 39's kneeling child)
+/// figureCapsules(bool glued): HandsOnHips when glued, else Free.
 enum FigurePart { Torso, Head, LeftLeg, RightLeg, LeftUpperArm, RightUpperArm, LeftForearm, RightForearm,
                   LeftFoot, RightFoot, Nose, Tail, FigurePartCount };
+enum class FigurePose { Free, HandsOnHips, ArmsAlongTorso };
+std::vector<Capsule> figureCapsules(FigurePose pose);
 std::vector<Capsule> figureCapsules(bool glued);
 
 /// The part a point of the figure lies on: the capsule whose surface is nearest.
@@ -48,6 +56,9 @@ FigurePart mirroredPart(FigurePart part);
 /// axis, in a frame whose first direction is the figure's y (its x for the feet and nose,
 /// which point along y). mirrored: the vertex nearest that point's mirror image x → −x (the
 /// figures are their own mirror images: left and right swapped).
+std::vector<int> figureCorrespondence(const Mesh& from, FigurePose fromPose, const Mesh& to, FigurePose toPose,
+                                      bool mirrored = false);
+/// The same with glued meaning HandsOnHips and otherwise Free.
 std::vector<int> figureCorrespondence(const Mesh& from, bool fromGlued, const Mesh& to, bool toGlued, bool mirrored = false);
 
 /// Surface of the union of capsules, meshed from its signed distance at spacing `h`.
