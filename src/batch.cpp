@@ -465,7 +465,7 @@ std::vector<std::size_t> shardPairs(const std::vector<BatchPair>& pairs, std::si
 
 namespace {
 /// A whole number >= lo from text; InputError naming `what` otherwise.
-std::size_t wholeNumber(const std::string& text, const std::string& what, std::size_t lo) {
+std::size_t shardNumber(const std::string& text, const std::string& what, std::size_t lo) {
     std::size_t used = 0;
     unsigned long long x = 0;
     try {
@@ -496,15 +496,15 @@ Shard findShard(const std::string& spec, std::size_t count, const std::function<
         const auto slash = spec.find('/');
         if (slash == std::string::npos) throw InputError("--shard " + spec + ": expected I/N, e.g. 0/4");
         s.source = "--shard";
-        s.index = wholeNumber(spec.substr(0, slash), "--shard index", 0);
-        s.count = wholeNumber(spec.substr(slash + 1), "--shard count", 1);
+        s.index = shardNumber(spec.substr(0, slash), "--shard index", 0);
+        s.count = shardNumber(spec.substr(slash + 1), "--shard count", 1);
         if (count > 0 && count != s.count)
             throw InputError("--shard " + spec + " and --shards " + std::to_string(count) + " disagree");
         return check(s);
     }
     if (const std::string id = env("SLURM_ARRAY_TASK_ID"); !id.empty()) {
         s.source = "SLURM_ARRAY_TASK_ID";
-        const std::size_t task = wholeNumber(id, "SLURM_ARRAY_TASK_ID", 0);
+        const std::size_t task = shardNumber(id, "SLURM_ARRAY_TASK_ID", 0);
         if (count > 0) { // the task id is the shard: resubmitting one task (--array=5) keeps its part
             s.index = task, s.count = count;
             return check(s);
@@ -513,19 +513,19 @@ Shard findShard(const std::string& spec, std::size_t count, const std::function<
                           n = env("SLURM_ARRAY_TASK_COUNT");
         if (lo.empty() || n.empty())
             throw InputError("SLURM_ARRAY_TASK_ID is set without SLURM_ARRAY_TASK_MIN and _COUNT: give --shards N");
-        const std::size_t first = wholeNumber(lo, "SLURM_ARRAY_TASK_MIN", 0),
-                          stride = step.empty() ? 1 : wholeNumber(step, "SLURM_ARRAY_TASK_STEP", 1);
+        const std::size_t first = shardNumber(lo, "SLURM_ARRAY_TASK_MIN", 0),
+                          stride = step.empty() ? 1 : shardNumber(step, "SLURM_ARRAY_TASK_STEP", 1);
         if (task < first || (task - first) % stride != 0)
             throw InputError("SLURM_ARRAY_TASK_ID " + id + " is not in the array's range: give --shards N");
         s.index = (task - first) / stride;
-        s.count = wholeNumber(n, "SLURM_ARRAY_TASK_COUNT", 1);
+        s.count = shardNumber(n, "SLURM_ARRAY_TASK_COUNT", 1);
         s.source = "SLURM_ARRAY_TASK_ID (of SLURM_ARRAY_TASK_MIN/_COUNT)";
         return check(s);
     }
     if (const std::string id = env("JOB_COMPLETION_INDEX"); !id.empty()) {
         if (count == 0) throw InputError("JOB_COMPLETION_INDEX is set: give the number of completions with --shards N");
         s.source = "JOB_COMPLETION_INDEX";
-        s.index = wholeNumber(id, "JOB_COMPLETION_INDEX", 0);
+        s.index = shardNumber(id, "JOB_COMPLETION_INDEX", 0);
         s.count = count;
         return check(s);
     }

@@ -123,7 +123,7 @@ std::string symmetricPath(const std::string& vts) {
 
 /// A landmark symmetry file (Watertight's 1.sym.info): each line a pair of 0-based landmark
 /// lines that are each other's mirror, or one line that is its own. Returns partner[k].
-std::vector<int> readPairs(const std::string& path, std::size_t landmarks) {
+std::vector<int> readMirrorPairs(const std::string& path, std::size_t landmarks) {
     std::vector<int> partner(landmarks);
     for (std::size_t k = 0; k < landmarks; ++k) partner[k] = int(k);
     for (const Row& row : readNumbers(path)) {
@@ -146,7 +146,7 @@ GroundTruth vtsTruth(const std::string& a, const std::string& b, const std::stri
     std::vector<int> Bsym;
     const std::string bs = symmetricPath(b);
     if (!pairs.empty()) {
-        const std::vector<int> partner = readPairs(pairs, B.size());
+        const std::vector<int> partner = readMirrorPairs(pairs, B.size());
         for (int p : partner) Bsym.push_back(B[std::size_t(p)]);
     } else if (std::filesystem::exists(bs)) {
         Bsym = readVts(bs, nt, tm);

@@ -438,7 +438,7 @@ LevelTrial matchLevel(const Field& sourceField, const Field& targetField, const 
 }
 
 /// The paper's transfer of a trial's matched samples: each to its closest input vertex.
-void carryToInputs(LevelTrial& trial, const Mesh& source, const Mesh& target) {
+void samplesToInputs(LevelTrial& trial, const Mesh& source, const Mesh& target) {
     if (!trial.source_anchors.empty()) return;
     const auto images = [&](const std::vector<int>& map) {
         std::vector<int> out;
@@ -873,7 +873,7 @@ private:
             r_.level_choice = "consensus";
             stage("compare the levels' maps");
             const auto start = Clock::now();
-            for (LevelTrial& trial : trials_) carryToInputs(trial, source_, target_);
+            for (LevelTrial& trial : trials_) samplesToInputs(trial, source_, target_);
             // The first level's map stands unless it is the odd one out (consensusLevel()).
             const std::vector<double> spread = disagreements(trials_, source_, target_);
             for (std::size_t c = 0; c < trials_.size(); ++c)
@@ -908,7 +908,7 @@ private:
         stage("transfer");
         const auto start = Clock::now();
         LevelTrial& best = trials_[pick_];
-        carryToInputs(best, source_, target_);
+        samplesToInputs(best, source_, target_);
         r_.source_surface = std::move(best.source_surface);
         r_.target_surface = std::move(best.target_surface);
         r_.surface_match = std::move(best.match);

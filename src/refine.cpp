@@ -656,7 +656,7 @@ SpectralStarts spectralStarts(const Shape& S, const Shape& T, int m, std::size_t
 /// The map on every input vertex of S: vertex v at P.row(v) takes the input vertex w of T
 /// (at Y.row(w)) nearest in position and normal among those merged into the coarse image
 /// image[representative of v] or into that image's neighbours on T's copy.
-std::vector<int> carryToInputs(const Shape& S, const Shape& T, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
+std::vector<int> denseToInputs(const Shape& S, const Shape& T, const Eigen::MatrixXd& P, const Eigen::MatrixXd& Y,
                                const std::vector<int>& image, double normalWeight) {
     const std::size_t n = S.full.vertices.size(), m = T.full.vertices.size();
     const RowMatrix Ns = vertexNormals(S.full, P), Nt = vertexNormals(T.full, Y);
@@ -992,14 +992,14 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         return P;
     };
     const Eigen::MatrixXd Pfull = reversed ? still(S) : posed(S, a, K), Yfull = reversed ? posed(T, back, K) : still(T);
-    out.dense = carryToInputs(S, T, Pfull, Yfull, reversed ? back.backward : a.forward, options.normal_weight);
+    out.dense = denseToInputs(S, T, Pfull, Yfull, reversed ? back.backward : a.forward, options.normal_weight);
     // An uncertain choice: the rival's map too, carried the same way, for the user to compare.
     if (out.uncertain && rivalIndex < finalists.size()) {
         const Alignment& ra = finalists[rivalIndex];
         const bool rivalReversed = !backs[rivalIndex].empty() && backs[rivalIndex][keptBack[rivalIndex]].energy < ra.energy;
         const Alignment& rb = rivalReversed ? backs[rivalIndex][keptBack[rivalIndex]] : ra;
         const int rivalK = schedules[rivalIndex].back();
-        out.rival_dense = carryToInputs(S, T, rivalReversed ? still(S) : posed(S, ra, rivalK), rivalReversed ? posed(T, rb, rivalK) : still(T),
+        out.rival_dense = denseToInputs(S, T, rivalReversed ? still(S) : posed(S, ra, rivalK), rivalReversed ? posed(T, rb, rivalK) : still(T),
                                         rivalReversed ? rb.backward : ra.forward, options.normal_weight);
     }
     stage("every vertex");
