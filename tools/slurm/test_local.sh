@@ -151,7 +151,7 @@ shards=3
 wait_jobs() {
   while [ -n "$(squeue -h -j "$1" -o %i 2> /dev/null)" ]; do deadline; sleep 1; done
 }
-job_state() { scontrol show job "$1" 2> /dev/null | sed -n 's/.*JobState=\([A-Z_]*\).*/\1/p' | head -1; }
+job_state() { scontrol show job "$1" 2> /dev/null | sed -n 's/.*JobState=\([A-Z_]*\).*/\1/p' | sed -n 1p; }
 
 # The shard to kill: the one with the most pairs (it has a pair left when its first is done).
 victim=0 most=0
@@ -161,7 +161,10 @@ for i in $(seq 0 $((shards - 1))); do
 done
 mapfile -t victim_pairs < <("$tm" batch "$pairs" --out-dir "$out" --shard "$victim/$shards" --list "${opts[@]}")
 
-line=$(bash "$here/submit.sh" "$pairs" "$out" -n "$shards" -c 1 -- "${opts[@]}" | head -1)
+# All of submit.sh's output is read (with `| head -1` its second line could meet a closed pipe:
+# SIGPIPE, exit 141, which pipefail made this test's; seen once in CI, 2026-12-25), then its first line kept.
+submitted=$(bash "$here/submit.sh" "$pairs" "$out" -n "$shards" -c 1 -- "${opts[@]}")
+line=${submitted%%$'\n'*}
 say "$line"
 array=$(echo "$line" | sed -n 's/.*array job \([0-9]*\).*/\1/p')
 merge=$(echo "$line" | sed -n 's/.*merge job \([0-9]*\).*/\1/p')
