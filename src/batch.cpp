@@ -62,7 +62,7 @@ std::string fingerprint(const BatchPair& p, const MethodOptions& o, std::size_t 
 
 /// Whether a pair's record has comparable levels to report: matched, and not as the baseline
 /// (--side none matches no level; its genus stays −1).
-bool hasLevels(const PairRecord& r) { return r.status == "ok" && !(r.side == "none" && r.genus < 0); }
+bool hasLevels(const PairRecord& r) { return r.status == "ok" && matchedOnLevels(r.side, r.genus); }
 
 Json toJson(const PairRecord& r) {
     Json j;

@@ -480,7 +480,7 @@ std::string reportPage(const std::vector<ReportRow>& rows, const std::string& ti
         body += number(r.mean_error, r.evaluated, 4);
         body += number(r.mean_error_sym, r.evaluated, 4);
         body += cell(htmlEscape(r.side.empty() ? "-" : r.side), r.side);
-        const bool levels = ok && r.genus >= 0;
+        const bool levels = ok && matchedOnLevels(r.side, r.genus);
         char level[64] = "-";
         if (levels) std::snprintf(level, sizeof level, "%.2f / %.2f", r.source_t, r.target_t);
         char levelKey[32] = "";

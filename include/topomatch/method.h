@@ -225,6 +225,11 @@ struct MethodResult {
 MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOptions& options = {},
                          SweepCache* cache = nullptr);
 
+/// Whether a map was made at a pair of levels: every side but --side none, which looks at no
+/// level (its genus stays −1; `auto` matching the inputs as they are has a genus and t = 0).
+/// The one rule for the level and genus of reports, batch records and the report page.
+inline bool matchedOnLevels(const std::string& side, int genus) { return !(side == "none" && genus < 0); }
+
 /// MAP.sparse.txt beside MAP.txt.
 std::string sparseMapPath(const std::string& mapPath);
 /// MAP.rival.txt beside MAP.txt: the rival's map when the refinement's global choice is

@@ -53,7 +53,7 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
     j["distance"] = distance;
     // Unknown where no comparable levels were found: null, not a made-up t or genus.
     // (--side none matches no level: null too.)
-    const bool levels = r.found && !(r.side == "none" && r.levels.genus < 0);
+    const bool levels = r.found && matchedOnLevels(r.side, r.levels.genus);
     j["level"] = levels ? Json{{"source", r.levels.source_t}, {"target", r.levels.target_t}} : Json(nullptr);
     j["level_choice"] = r.level_choice;
     if (!r.level_candidates.empty()) {
