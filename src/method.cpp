@@ -521,23 +521,15 @@ std::string noLevelsAdvice(const MethodResult& r, const MethodOptions& o, Side s
                       genera(r.target_levels) + " (in order of t)";
     if (o.levels.policy == LevelPolicy::Same) why += ", never equal at the same t";
     std::vector<std::string> options;
-    const auto describe = [](const LevelPair& p) {
-        char buf[120];
-        if (p.source == p.target)
-            std::snprintf(buf, sizeof buf, "genus %d at t = %.2f", p.genus, p.source_t);
-        else
-            std::snprintf(buf, sizeof buf, "genus %d at t = %.2f / %.2f", p.genus, p.source_t, p.target_t);
-        return std::string(buf);
-    };
     const Side other = side == Side::Inner ? Side::Outer : Side::Inner;
     const auto& otherSweeps = other == Side::Inner ? inner : outer;
     if (!otherSweeps.first.levels.empty() && !otherSweeps.second.levels.empty()) {
         const LevelPair p = selectLevels(otherSweeps.first.levels, otherSweeps.second.levels, other, o.levels.policy, minVertices);
-        if (p.found) options.push_back(std::string("--side ") + sideName(other) + " finds " + describe(p));
+        if (p.found) options.push_back(std::string("--side ") + sideName(other) + " finds " + describeLevels(p));
     }
     if (o.levels.policy == LevelPolicy::Same) {
         const LevelPair p = selectLevels(r.source_levels, r.target_levels, side, LevelPolicy::Any, minVertices);
-        if (p.found) options.push_back("--level-policy any finds " + describe(p));
+        if (p.found) options.push_back("--level-policy any finds " + describeLevels(p));
     }
     if (options.empty() && (other == Side::Inner ? inner : outer).first.levels.empty())
         options.push_back(std::string("--side ") + sideName(other) + " may (its fields were not solved)");

@@ -26,6 +26,15 @@ bool equalGenusAtZero(const std::vector<LevelInfo>& source, const std::vector<Le
     return a >= 0 && a == b;
 }
 
+std::string describeLevels(const LevelPair& p) {
+    char buf[120];
+    if (p.source == p.target)
+        std::snprintf(buf, sizeof buf, "genus %d at t = %.2f", p.genus, p.source_t);
+    else
+        std::snprintf(buf, sizeof buf, "genus %d at t = %.2f / %.2f", p.genus, p.source_t, p.target_t);
+    return buf;
+}
+
 LevelPair selectLevels(const std::vector<LevelInfo>& source, const std::vector<LevelInfo>& target, Side side,
                        LevelPolicy policy, std::size_t minVertices) {
     // Outer: genera above the higher one at t = 0 come from gaps that inflation closes on both
@@ -90,11 +99,6 @@ SideChoice chooseSide(const std::vector<LevelInfo>& sourceInner, const std::vect
                              g(genusAtZero(targetInner)) + " (target), the outer fields " +
                              (gs == gt ? g(gs) + " on both" : g(gs) + " and " + g(gt));
     const LevelPair outer = selectLevels(sourceOuter, targetOuter, Side::Outer, policy, minVertices);
-    const auto at = [](const LevelPair& p) {
-        char buf[80];
-        std::snprintf(buf, sizeof buf, "genus %d at t = %.2f", p.genus, p.source_t);
-        return std::string(buf);
-    };
     if (outerSideMayWin(gs, gt) && outer.found && outer.genus == hi) {
         c.side = Side::Outer;
         c.levels = outer;
@@ -112,7 +116,7 @@ SideChoice chooseSide(const std::vector<LevelInfo>& sourceInner, const std::vect
                    (policy == LevelPolicy::Same ? "one t" : "any levels") +
                    (outer.source == 0 && outer.target == 0
                         ? ", and the outer fields' surfaces at t = 0 have one genus (" + std::to_string(outer.genus) + ")"
-                        : ", inflation does (" + at(outer) + "): inflated instead");
+                        : ", inflation does (" + describeLevels(outer) + "): inflated instead");
         return c;
     }
     // "glued" only where the inner levels show it: a handle that opens as the shape deflates.

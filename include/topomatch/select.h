@@ -46,6 +46,9 @@ struct LevelPair {
     int genus = -1;
 };
 
+/// "genus g at t = x", or "genus g at t = x / y" when the two levels differ (reasons, advice).
+std::string describeLevels(const LevelPair& p);
+
 /// The comparable pair of levels on one side (see above); found = false when there is none.
 LevelPair selectLevels(const std::vector<LevelInfo>& source, const std::vector<LevelInfo>& target, Side side,
                        LevelPolicy policy = LevelPolicy::Same, std::size_t minVertices = 0);
