@@ -11,22 +11,15 @@
 
 namespace topomatch {
 
-Mesh makeSphere(double radius, int subdivisions) {
-    const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-    Mesh m;
-    m.vertices = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                  {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-    m.faces = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-               {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-               {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
-    for (auto& p : m.vertices) p.normalize();
-    for (int s = 0; s < subdivisions; ++s) {
+Mesh subdivideMidpoints(Mesh m, int times, const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& place) {
+    for (int s = 0; s < times; ++s) {
         std::map<std::pair<int, int>, int> mid;
         auto midpoint = [&](int a, int b) {
             const auto key = std::minmax(a, b);
             auto it = mid.find(key);
             if (it != mid.end()) return it->second;
-            m.vertices.push_back((m.vertices[a] + m.vertices[b]).normalized());
+            const Eigen::Vector3d p = 0.5 * (m.vertices[std::size_t(a)] + m.vertices[std::size_t(b)]);
+            m.vertices.push_back(place ? place(p) : p);
             return mid[key] = int(m.vertices.size()) - 1;
         };
         std::vector<std::array<int, 3>> faces;
@@ -40,6 +33,19 @@ Mesh makeSphere(double radius, int subdivisions) {
         }
         m.faces.swap(faces);
     }
+    return m;
+}
+
+Mesh makeSphere(double radius, int subdivisions) {
+    const double t = (1.0 + std::sqrt(5.0)) / 2.0;
+    Mesh m;
+    m.vertices = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
+                  {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+    m.faces = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+               {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+               {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+    for (auto& p : m.vertices) p.normalize();
+    m = subdivideMidpoints(m, subdivisions, [](const Eigen::Vector3d& p) { return Eigen::Vector3d(p.normalized()); });
     for (auto& p : m.vertices) p *= radius;
     return m;
 }

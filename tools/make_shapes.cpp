@@ -2,6 +2,8 @@
 // icosphere of radius 1 (for benchmarks).
 //   make_shapes DIR
 //   make_shapes --sphere SUBDIVISIONS OUT.off     (5: 20,480 triangles)
+//   make_shapes --subdivide TIMES IN OUT.off      (each triangle into 4, TIMES times; IN's
+//                                                 vertices keep their indices, so its truth holds)
 #include "topomatch/io.h"
 #include "topomatch/shapes.h"
 
@@ -27,8 +29,23 @@ int main(int argc, char** argv) {
         }
         return 0;
     }
+    if (argc == 5 && std::string(argv[1]) == "--subdivide") {
+        const int n = std::atoi(argv[2]);
+        if (n < 1 || n > 5) {
+            std::fprintf(stderr, "make_shapes: --subdivide %s: times 1 to 5\n", argv[2]);
+            return 2;
+        }
+        try {
+            writeMesh(argv[4], subdivideMidpoints(readMesh(argv[3]), n));
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "make_shapes: %s\n", e.what());
+            return 2;
+        }
+        return 0;
+    }
     if (argc != 2) {
-        std::fprintf(stderr, "usage: make_shapes DIR | make_shapes --sphere SUBDIVISIONS OUT.off\n");
+        std::fprintf(stderr, "usage: make_shapes DIR | make_shapes --sphere SUBDIVISIONS OUT.off | "
+                             "make_shapes --subdivide TIMES IN OUT.off\n");
         return 2;
     }
     const std::string dir = argv[1];

@@ -14,6 +14,11 @@
 
 namespace topomatch {
 
+/// Each triangle split into four at its edges' midpoints, `times` times; `place` (if given)
+/// moves each new midpoint (the icosphere projects it on the sphere). The input's vertices keep
+/// their indices, so a ground truth on them still holds (the benchmarks' fine meshes).
+Mesh subdivideMidpoints(Mesh mesh, int times, const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& place = {});
+
 /// Icosphere: an icosahedron subdivided `subdivisions` times, vertices projected on the sphere.
 Mesh makeSphere(double radius, int subdivisions);
 
