@@ -67,18 +67,37 @@ struct Candidate {
 } // namespace
 
 Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonManifold, bool persist) {
+    return std::move(decimate(mesh, std::vector<std::size_t>{targetVertices}, lockNonManifold, persist).front());
+}
+
+std::vector<Decimation> decimate(const Mesh& mesh, const std::vector<std::size_t>& targets, bool lockNonManifold,
+                                 bool persist) {
     constexpr double kTurn = 0.5;
     constexpr double kSliver = 0.1;
     const std::size_t n = mesh.vertices.size();
-    if (targetVertices >= n) return unchanged(mesh);
-    if (targetVertices < 4)
-        return unchanged(mesh, "no closed surface has fewer than 4 vertices: " + std::to_string(targetVertices) +
-                                   " asked for, the mesh kept as it was");
+    std::vector<Decimation> out(targets.size());
+    // The sizes to reach by collapses, largest first; the others come back as they are.
+    std::vector<std::size_t> due;
+    for (std::size_t i = 0; i < targets.size(); ++i) {
+        if (targets[i] >= n)
+            out[i] = unchanged(mesh);
+        else if (targets[i] < 4)
+            out[i] = unchanged(mesh, "no closed surface has fewer than 4 vertices: " + std::to_string(targets[i]) +
+                                         " asked for, the mesh kept as it was");
+        else
+            due.push_back(i);
+    }
+    if (due.empty()) return out;
+    std::stable_sort(due.begin(), due.end(), [&](std::size_t a, std::size_t b) { return targets[a] > targets[b]; });
     const Topology topology = analyzeTopology(mesh);
+    const auto allUnchanged = [&](const std::string& why) {
+        for (std::size_t i : due) out[i] = unchanged(mesh, why);
+        return out;
+    };
     if (topology.vertices != n)
-        return unchanged(mesh, std::to_string(n - topology.vertices) + " vertices in no face: the mesh kept as it was");
+        return allUnchanged(std::to_string(n - topology.vertices) + " vertices in no face: the mesh kept as it was");
     if (!lockNonManifold && (topology.nonmanifold_edges > 0 || topology.nonmanifold_vertices > 0))
-        return unchanged(mesh, "non-manifold (and not asked to lock those vertices): the mesh kept as it was");
+        return allUnchanged("non-manifold (and not asked to lock those vertices): the mesh kept as it was");
 
     std::vector<std::array<int, 3>> faces = mesh.faces;
     std::vector<char> faceAlive(faces.size(), 1), alive(n, 1), boundary(n, 0), locked(n, 0);
@@ -142,6 +161,7 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonMa
     // hence 16-byte candidates, one per edge, in a 4-ary heap.
     QuadHeap<Candidate> heap;
     heap.reserve(8 * n);
+    std::size_t pushed = 0; // entries queued since the last sweep of those out of date
 
     std::vector<int> ring, ringB;
     const auto neighbours = [&](int v, std::vector<int>& out) {
@@ -168,6 +188,7 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonMa
         if (!uv || (vu && b < a)) std::swap(a, b), std::swap(uv, vu);
         if (vu) a.bits |= 0x80000000u;
         heap.push(a);
+        ++pushed;
     };
     const auto queueAll = [&] {
         for (int v = 0; v < int(n); ++v) {
@@ -189,103 +210,126 @@ Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonMa
     // tetrahedron would fold, and there b has three neighbours too), pass after pass while a
     // pass collapses anything.
     bool keepThree = true;
-    while (remaining > targetVertices) {
-        if (heap.empty()) {
-            if (!persist || remaining == atLastPass) break;
-            atLastPass = remaining;
-            keepThree = false;
-            queueAll();
-            continue;
-        }
-        const Candidate c = heap.pop();
-        const int a = c.from, b = c.to();
-        // A candidate is out of date when a collapse into one of its vertices changed the
-        // quadrics since: its cost is no longer the current one, and the edge was queued again
-        // then. (One whose cost came out the same is the twin of the current candidate, which
-        // has the same key.) A current one brings its edge's other direction, still at the
-        // cost it had when queued.
-        if (!alive[std::size_t(a)] || !alive[std::size_t(b)] || cost(a, b) != c.cost) continue;
-        if (c.deferred()) heap.push({cost(b, a), b, std::uint32_t(a)});
-        neighbours(a, ring);
-        if (!std::binary_search(ring.begin(), ring.end(), b)) continue;
-        neighbours(b, ringB);
-        if ((keepThree && ring.size() <= 3) || ringB.size() <= 3) continue;
-        // Link condition: the common neighbours are exactly the vertices opposite the edge.
-        common.clear();
-        std::set_intersection(ring.begin(), ring.end(), ringB.begin(), ringB.end(), std::back_inserter(common));
-        int opposite = 0;
-        for (int f : around[std::size_t(a)]) {
-            const auto& t = faces[std::size_t(f)];
-            if (t[0] == b || t[1] == b || t[2] == b) ++opposite;
-        }
-        if (opposite != 2 || common.size() != 2) continue;
-        // No face may turn over or collapse when a moves onto b.
-        bool ok = true;
-        for (int f : around[std::size_t(a)]) {
-            const auto& t = faces[std::size_t(f)];
-            if (t[0] == b || t[1] == b || t[2] == b) continue;
-            Eigen::Vector3d p[3], q[3];
-            for (int k = 0; k < 3; ++k) p[k] = q[k] = P[std::size_t(t[k])];
-            for (int k = 0; k < 3; ++k)
-                if (t[k] == a) q[k] = P[std::size_t(b)];
-            const Eigen::Vector3d before = (p[1] - p[0]).cross(p[2] - p[0]), after = (q[1] - q[0]).cross(q[2] - q[0]);
-            const double la = after.norm(), lb = before.norm();
-            // Not turned by more than ~60°, and no sliver: fast marching loses accuracy on
-            // needle triangles (2·area / longest side² ≥ 0.1, about a 6° smallest angle).
-            const double longest =
-                std::max({(q[1] - q[0]).squaredNorm(), (q[2] - q[1]).squaredNorm(), (q[0] - q[2]).squaredNorm()});
-            if (la <= 1e-12 * lb || before.dot(after) <= kTurn * la * lb || la < kSliver * longest) {
-                ok = false;
-                break;
+    // The copy as it stands, for the target `target`.
+    const auto snapshot = [&](std::size_t target) {
+        Decimation d;
+        d.decimated = true;
+        if (remaining > target)
+            d.short_of_target = "stopped at " + std::to_string(remaining) + " of the " + std::to_string(target) +
+                                " vertices asked for: every collapse left would change the topology, turn or thin a face, "
+                                "or move a boundary vertex" +
+                                (persist ? std::string() : std::string(" or a vertex with three neighbours (persist lets those move)"));
+        std::vector<int> coarse(n, -1);
+        for (std::size_t v = 0; v < n; ++v)
+            if (alive[v]) {
+                coarse[v] = int(d.original.size());
+                d.original.push_back(int(v));
+                d.mesh.vertices.push_back(mesh.vertices[v]);
             }
+        d.representative.resize(n);
+        for (std::size_t v = 0; v < n; ++v) {
+            int u = int(v);
+            while (coarse[std::size_t(u)] < 0) u = parent[std::size_t(u)];
+            d.representative[v] = coarse[std::size_t(u)];
         }
-        if (!ok) continue;
-        // Collapse.
-        for (int f : around[std::size_t(a)]) {
-            auto& t = faces[std::size_t(f)];
-            if (t[0] == b || t[1] == b || t[2] == b) {
-                faceAlive[std::size_t(f)] = 0;
+        for (std::size_t f = 0; f < faces.size(); ++f)
+            if (faceAlive[f])
+                d.mesh.faces.push_back({coarse[std::size_t(faces[f][0])], coarse[std::size_t(faces[f][1])], coarse[std::size_t(faces[f][2])]});
+        return d;
+    };
+    // Nothing in a collapse depends on the size asked for: the smaller copies are the same
+    // run carried on, each the copy that run alone to its size would give.
+    for (std::size_t i : due) {
+        const std::size_t targetVertices = targets[i];
+        while (remaining > targetVertices) {
+            if (heap.empty()) {
+                if (!persist || remaining == atLastPass) break;
+                atLastPass = remaining;
+                keepThree = false;
+                queueAll();
                 continue;
             }
-            for (int& v : t)
-                if (v == a) v = b;
-            around[std::size_t(b)].push_back(f);
+            // Most entries go out of date before they come up: each collapse queues the edges
+            // at its vertex again (85 % of what a run on a 320K-vertex mesh hands out is out of
+            // date). Once the entries queued since the last sweep are half the queue, those out
+            // of date are dropped in one pass rather than sifted out one by one: a pop deep in a
+            // queue of a million entries is mostly cache misses (a quarter less time here). An
+            // out-of-date entry never becomes current again (a change at either vertex queues
+            // the edge anew at its cost then), so the current ones come up in the same order.
+            if (pushed > heap.size() / 2 + 4096) {
+                heap.compact([&](const Candidate& e) {
+                    return alive[std::size_t(e.from)] && alive[std::size_t(e.to())] && cost(e.from, e.to()) == e.cost;
+                });
+                pushed = 0;
+            }
+            const Candidate c = heap.pop();
+            const int a = c.from, b = c.to();
+            // A candidate is out of date when a collapse into one of its vertices changed the
+            // quadrics since: its cost is no longer the current one, and the edge was queued again
+            // then. (One whose cost came out the same is the twin of the current candidate, which
+            // has the same key.) A current one brings its edge's other direction, still at the
+            // cost it had when queued.
+            if (!alive[std::size_t(a)] || !alive[std::size_t(b)] || cost(a, b) != c.cost) continue;
+            if (c.deferred()) heap.push({cost(b, a), b, std::uint32_t(a)}), ++pushed;
+            neighbours(a, ring);
+            if (!std::binary_search(ring.begin(), ring.end(), b)) continue;
+            neighbours(b, ringB);
+            if ((keepThree && ring.size() <= 3) || ringB.size() <= 3) continue;
+            // Link condition: the common neighbours are exactly the vertices opposite the edge.
+            common.clear();
+            std::set_intersection(ring.begin(), ring.end(), ringB.begin(), ringB.end(), std::back_inserter(common));
+            int opposite = 0;
+            for (int f : around[std::size_t(a)]) {
+                const auto& t = faces[std::size_t(f)];
+                if (t[0] == b || t[1] == b || t[2] == b) ++opposite;
+            }
+            if (opposite != 2 || common.size() != 2) continue;
+            // No face may turn over or collapse when a moves onto b.
+            bool ok = true;
+            for (int f : around[std::size_t(a)]) {
+                const auto& t = faces[std::size_t(f)];
+                if (t[0] == b || t[1] == b || t[2] == b) continue;
+                Eigen::Vector3d p[3], q[3];
+                for (int k = 0; k < 3; ++k) p[k] = q[k] = P[std::size_t(t[k])];
+                for (int k = 0; k < 3; ++k)
+                    if (t[k] == a) q[k] = P[std::size_t(b)];
+                const Eigen::Vector3d before = (p[1] - p[0]).cross(p[2] - p[0]), after = (q[1] - q[0]).cross(q[2] - q[0]);
+                const double la = after.norm(), lb = before.norm();
+                // Not turned by more than ~60°, and no sliver: fast marching loses accuracy on
+                // needle triangles (2·area / longest side² ≥ 0.1, about a 6° smallest angle).
+                const double longest =
+                    std::max({(q[1] - q[0]).squaredNorm(), (q[2] - q[1]).squaredNorm(), (q[0] - q[2]).squaredNorm()});
+                if (la <= 1e-12 * lb || before.dot(after) <= kTurn * la * lb || la < kSliver * longest) {
+                    ok = false;
+                    break;
+                }
+            }
+            if (!ok) continue;
+            // Collapse.
+            for (int f : around[std::size_t(a)]) {
+                auto& t = faces[std::size_t(f)];
+                if (t[0] == b || t[1] == b || t[2] == b) {
+                    faceAlive[std::size_t(f)] = 0;
+                    continue;
+                }
+                for (int& v : t)
+                    if (v == a) v = b;
+                around[std::size_t(b)].push_back(f);
+            }
+            around[std::size_t(a)].clear();
+            alive[std::size_t(a)] = 0;
+            parent[std::size_t(a)] = b;
+            Q[std::size_t(b)].add(Q[std::size_t(a)]);
+            --remaining;
+            // Only b's quadric changed (no vertex moves), so only the edges at b get new costs;
+            // the others stay valid in the queue and are checked again when they come up.
+            neighbours(b, ringB);
+            for (int w : ringB) push(w, b);
         }
-        around[std::size_t(a)].clear();
-        alive[std::size_t(a)] = 0;
-        parent[std::size_t(a)] = b;
-        Q[std::size_t(b)].add(Q[std::size_t(a)]);
-        --remaining;
-        // Only b's quadric changed (no vertex moves), so only the edges at b get new costs;
-        // the others stay valid in the queue and are checked again when they come up.
-        neighbours(b, ringB);
-        for (int w : ringB) push(w, b);
-    }
 
-    Decimation d;
-    d.decimated = true;
-    if (remaining > targetVertices)
-        d.short_of_target = "stopped at " + std::to_string(remaining) + " of the " + std::to_string(targetVertices) +
-                            " vertices asked for: every collapse left would change the topology, turn or thin a face, "
-                            "or move a boundary vertex" +
-                            (persist ? std::string() : std::string(" or a vertex with three neighbours (persist lets those move)"));
-    std::vector<int> coarse(n, -1);
-    for (std::size_t v = 0; v < n; ++v)
-        if (alive[v]) {
-            coarse[v] = int(d.original.size());
-            d.original.push_back(int(v));
-            d.mesh.vertices.push_back(mesh.vertices[v]);
-        }
-    d.representative.resize(n);
-    for (std::size_t v = 0; v < n; ++v) {
-        int u = int(v);
-        while (coarse[std::size_t(u)] < 0) u = parent[std::size_t(u)];
-        d.representative[v] = coarse[std::size_t(u)];
+        out[i] = snapshot(targetVertices);
     }
-    for (std::size_t f = 0; f < faces.size(); ++f)
-        if (faceAlive[f])
-            d.mesh.faces.push_back({coarse[std::size_t(faces[f][0])], coarse[std::size_t(faces[f][1])], coarse[std::size_t(faces[f][2])]});
-    return d;
+    return out;
 }
 
 } // namespace topomatch

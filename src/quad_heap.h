@@ -52,7 +52,31 @@ public:
         return first;
     }
 
+    /// Drops the entries for which keep(entry) is false and restores the heap order (linear in
+    /// the size); pop() then hands out the kept entries in the order it would have.
+    template <class Keep> void compact(Keep keep) {
+        heap_.erase(std::remove_if(heap_.begin(), heap_.end(), [&](const T& e) { return !keep(e); }), heap_.end());
+        for (std::size_t i = heap_.size() / 4 + 1; i-- > 0;) siftDown(i);
+    }
+
 private:
+    void siftDown(std::size_t i) {
+        const std::size_t n = heap_.size();
+        if (i >= n) return;
+        const T entry = heap_[i];
+        for (;;) {
+            const std::size_t child = 4 * i + 1;
+            if (child >= n) break;
+            std::size_t best = child;
+            const std::size_t end = std::min(child + 4, n);
+            for (std::size_t c = child + 1; c < end; ++c)
+                if (heap_[c] < heap_[best]) best = c;
+            if (!(heap_[best] < entry)) break;
+            heap_[i] = heap_[best];
+            i = best;
+        }
+        heap_[i] = entry;
+    }
     std::vector<T> heap_;
 };
 

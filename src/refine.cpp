@@ -19,6 +19,7 @@
 #include <memory>
 #include <numeric>
 #include <stdexcept>
+#include <tuple>
 
 namespace topomatch {
 
@@ -84,7 +85,9 @@ struct Shape {
     Eigen::SparseMatrix<double> L; ///< cotangent Laplacian of dec.mesh (Φᵀ L Φ = Λ)
 };
 
-Shape prepareShape(const Mesh& mesh, std::size_t maxVertices, int eigenpairs, const char* which) {
+/// The mesh normalised (area-weighted centre at the origin, unit area) and its copy decimated
+/// to at most `maxVertices` (dec and X filled, nothing else).
+Shape normalisedCopy(const Mesh& mesh, const char* which) {
     if (mesh.vertices.size() < 4 || mesh.faces.empty())
         throw InputError(std::string("refine: the ") + which + " mesh has fewer than 4 vertices or no faces");
     Shape s;
@@ -97,8 +100,11 @@ Shape prepareShape(const Mesh& mesh, std::size_t maxVertices, int eigenpairs, co
     centre /= area;
     const double scale = 1.0 / std::sqrt(area);
     for (auto& p : s.full.vertices) p = (p - centre) * scale;
-    // The alignment's cost follows the copy's size: it must reach it on fine meshes too.
-    s.dec = decimate(s.full, maxVertices, true, true);
+    return s;
+}
+
+/// The shape's eigenpairs on its copy `s.dec` (and the copy's positions, masses, Laplacian).
+void describeCopy(Shape& s, int eigenpairs) {
     const Mesh& w = s.dec.mesh;
     const Eigen::Index n = Eigen::Index(w.vertices.size());
     s.X.resize(n, 3);
@@ -132,7 +138,23 @@ Shape prepareShape(const Mesh& mesh, std::size_t maxVertices, int eigenpairs, co
     }
     s.phi = basis.leftCols(kept);
     s.lambda = values.head(kept);
-    return s;
+}
+
+/// The shape's two copies for the refinement: decimated to `fine` and to `coarse` vertices in
+/// one run of decimate() (the same copies as two runs), with `finePairs` and `coarsePairs`
+/// eigenpairs. The alignment's cost follows a copy's size: it must reach it on fine meshes too
+/// (persist).
+std::pair<Shape, Shape> prepareShapes(const Mesh& mesh, std::size_t fine, std::size_t coarse, int finePairs, int coarsePairs,
+                                      const char* which) {
+    std::pair<Shape, Shape> out;
+    out.first = normalisedCopy(mesh, which);
+    std::vector<Decimation> copies = decimate(out.first.full, {fine, coarse}, true, true);
+    out.second.full = out.first.full;
+    out.first.dec = std::move(copies[0]);
+    out.second.dec = std::move(copies[1]);
+    describeCopy(out.first, finePairs);
+    describeCopy(out.second, coarsePairs);
+    return out;
 }
 
 /// Area-weighted vertex normals of `mesh`'s faces at positions P. A face of next to no area in
@@ -736,15 +758,8 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     // The small copies need the eigenpairs of the starts' shells only (up to hypothesis_shell).
     const int coarsePairs =
         options.hypothesis_shell > 0 ? std::min(options.last_shell, options.hypothesis_shell) : options.last_shell;
-    tbb::parallel_invoke(
-        [&] {
-            S = prepareShape(source, fine, options.last_shell, "source");
-            Sc = prepareShape(source, coarse, coarsePairs, "source");
-        },
-        [&] {
-            T = prepareShape(target, fine, options.last_shell, "target");
-            Tc = prepareShape(target, coarse, coarsePairs, "target");
-        });
+    tbb::parallel_invoke([&] { std::tie(S, Sc) = prepareShapes(source, fine, coarse, options.last_shell, coarsePairs, "source"); },
+                         [&] { std::tie(T, Tc) = prepareShapes(target, fine, coarse, options.last_shell, coarsePairs, "target"); });
     // The anchor sets: the seed's (or the landmarks), then the alternatives', then the
     // spectral starts', on each copy (the spectral ones from the finer copies' eigenfunctions).
     std::vector<const std::vector<std::pair<int, int>>*> sets{&anchors};

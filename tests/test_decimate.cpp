@@ -2,12 +2,16 @@
 #include "topomatch/decimate.h"
 #include "topomatch/shapes.h"
 
+#include "../src/quad_heap.h"
+
 #include <doctest/doctest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <iterator>
 #include <set>
+#include <vector>
 
 using namespace topomatch;
 
@@ -40,20 +44,32 @@ TEST_CASE("decimating a torus keeps genus 1 and maps every vertex to a nearby su
     CHECK(decimate(m, 1000).original == d.original);
 }
 
-TEST_CASE("a fine jittered torus reaches the vertex count asked for, with persist") {
-    // 73,728 vertices moved by up to 5% of an edge, as a scan's noise: vertices with three
-    // neighbours pile up where collapses are refused, and unless they may move the queue
-    // runs dry at 2063 of the 1000 asked for.
+namespace {
+
+/// A hash of i, for deterministic noise.
+std::uint64_t mix(std::uint64_t i) {
+    std::uint64_t h = (i + 1) * 0x9E3779B97F4A7C15ull;
+    h ^= h >> 29;
+    h *= 0xBF58476D1CE4E5B9ull;
+    h ^= h >> 32;
+    return h;
+}
+
+/// A torus of 73,728 vertices moved by up to 5% of an edge, as a scan's noise.
+Mesh jitteredTorus() {
     Mesh m = makeTorus(1.0, 0.4, 384, 192);
     const double jitter = 0.05 * 2.0 * M_PI * 0.6 / 384;
     for (std::size_t v = 0; v < m.vertices.size(); ++v)
-        for (int k = 0; k < 3; ++k) {
-            std::uint64_t h = (v * 3 + std::uint64_t(k) + 1) * 0x9E3779B97F4A7C15ull;
-            h ^= h >> 29;
-            h *= 0xBF58476D1CE4E5B9ull;
-            h ^= h >> 32;
-            m.vertices[v](k) += jitter * (double(h % 2001) / 1000.0 - 1.0);
-        }
+        for (int k = 0; k < 3; ++k) m.vertices[v](k) += jitter * (double(mix(v * 3 + std::uint64_t(k)) % 2001) / 1000.0 - 1.0);
+    return m;
+}
+
+} // namespace
+
+TEST_CASE("a fine jittered torus reaches the vertex count asked for, with persist") {
+    // Vertices with three neighbours pile up where collapses are refused, and unless they may
+    // move the queue runs dry at 2063 of the 1000 asked for.
+    const Mesh m = jitteredTorus();
     // Without `persist`, as the matcher uses it: the target, or the reason it was not reached.
     const Decimation plain = decimate(m, 1000);
     MESSAGE("without persist: " << plain.mesh.vertices.size() << " vertices; " << plain.short_of_target);
@@ -134,4 +150,51 @@ TEST_CASE("two balls touching at a vertex: refused, or decimated around the lock
     CHECK(t.nonmanifold_vertices == 1);
     CHECK(t.nonmanifold_edges == 0);
     CHECK(t.components == 1);
+}
+
+TEST_CASE("several sizes in one run are the copies that a run to each size alone gives") {
+    const Mesh m = jitteredTorus();
+    for (const bool persist : {false, true}) {
+        CAPTURE(persist);
+        // Any order, with sizes that need no collapse (the mesh's own and more) or are too small.
+        const std::vector<std::size_t> sizes{1000, 20000, 73728, 4000, 2, 100000};
+        const std::vector<Decimation> all = decimate(m, sizes, false, persist);
+        REQUIRE(all.size() == sizes.size());
+        for (std::size_t i = 0; i < sizes.size(); ++i) {
+            CAPTURE(sizes[i]);
+            const Decimation alone = decimate(m, sizes[i], false, persist);
+            CHECK(all[i].decimated == alone.decimated);
+            CHECK(all[i].original == alone.original);
+            CHECK(all[i].representative == alone.representative);
+            CHECK(all[i].mesh.faces == alone.mesh.faces);
+            CHECK(all[i].short_of_target == alone.short_of_target);
+        }
+        CHECK(all[1].mesh.vertices.size() == 20000);
+        CHECK(!all[2].decimated);
+        CHECK(all[4].short_of_target.find("fewer than 4") != std::string::npos);
+    }
+}
+
+TEST_CASE("a queue swept of some entries hands out the others in order") {
+    // Decimation drops its out-of-date entries in bulk (QuadHeap::compact), between pops and
+    // pushes: what pops after a sweep is the rest in order, less what was dropped.
+    QuadHeap<std::uint64_t> heap;
+    std::multiset<std::uint64_t> queued;
+    const auto push = [&](std::uint64_t key) { heap.push(key), queued.insert(key); };
+    const auto keep = [](std::uint64_t e) { return mix(e) % 3 != 0; };
+    std::uint64_t next = 0;
+    for (int round = 0; round < 5; ++round) {
+        for (int i = 0; i < 20000; ++i) push(mix(next++) % 50000); // repeated keys too
+        for (int i = 0; i < 3000; ++i) {
+            REQUIRE(heap.top() == *queued.begin());
+            CHECK(heap.pop() == *queued.begin());
+            queued.erase(queued.begin());
+        }
+        heap.compact(keep);
+        for (auto it = queued.begin(); it != queued.end();) it = keep(*it) ? std::next(it) : queued.erase(it);
+        CHECK(heap.size() == queued.size());
+    }
+    std::vector<std::uint64_t> popped, expected(queued.begin(), queued.end());
+    while (!heap.empty()) popped.push_back(heap.pop());
+    CHECK(popped == expected);
 }

@@ -17,6 +17,7 @@
 //   topomatch::Decimation d = topomatch::decimate(mesh, 10000);
 //   int c = d.representative[v];          // coarse vertex standing for input vertex v
 //   int w = d.original[c];                // that vertex's index in the input
+//   auto copies = topomatch::decimate(mesh, {4000, 1000}); // both sizes in one run
 #pragma once
 
 #include "topomatch/mesh.h"
@@ -37,5 +38,11 @@ struct Decimation {
 };
 
 Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonManifold = false, bool persist = false);
+
+/// decimate() to several sizes in one run (any order; the results in the order asked): nothing
+/// in a collapse depends on the size asked for, so each copy is the one decimate() gives for its
+/// size alone, for about the cost of the smallest.
+std::vector<Decimation> decimate(const Mesh& mesh, const std::vector<std::size_t>& targetVertices,
+                                 bool lockNonManifold = false, bool persist = false);
 
 } // namespace topomatch
