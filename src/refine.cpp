@@ -212,6 +212,23 @@ class RowSearch {
 public:
     virtual ~RowSearch() = default;
     virtual std::size_t knn(const double* query, std::size_t k, std::size_t* index, double* squaredDistance) const = 0;
+    /// The nearest row closer than √bound (squared distance below `bound`); false if none is.
+    virtual bool nearestBelow(const double* query, double bound, std::size_t* index, double* squaredDistance) const = 0;
+};
+
+/// nanoflann's result set for the one nearest row, with the search bounded from the start:
+/// what KNNResultSet(1) does, but with `worst` below the largest double at first.
+struct BoundedNearest {
+    double worst;
+    std::size_t index = 0;
+    bool found = false;
+    std::size_t size() const { return found ? 1 : 0; }
+    bool full() const { return found; }
+    bool addPoint(double dist, std::size_t i) {
+        if (dist < worst) worst = dist, index = i, found = true; // the first of equals stays, as there
+        return true;
+    }
+    double worstDist() const { return worst; }
 };
 
 template <int D> class FixedRowSearch final : public RowSearch {
@@ -225,6 +242,13 @@ public:
     }
     std::size_t knn(const double* query, std::size_t k, std::size_t* index, double* squaredDistance) const override {
         return tree_.knnSearch(query, k, index, squaredDistance);
+    }
+    bool nearestBelow(const double* query, double bound, std::size_t* index, double* squaredDistance) const override {
+        BoundedNearest result{bound};
+        tree_.findNeighbors(result, query, nanoflann::SearchParams());
+        *index = result.index;
+        *squaredDistance = result.worst;
+        return result.found;
     }
 
 private:
@@ -259,15 +283,28 @@ public:
         return search_->knn(query, k, index, squaredDistance);
     }
 
-    /// For each row of `queries`, the nearest row and the distance to it.
-    void nearest(const RowMatrix& queries, std::vector<int>& index, std::vector<double>& distance) const {
+    /// For each row of `queries`, the nearest row and the distance to it. `hint` (optional, a
+    /// row for each query, e.g. the last round's match) only speeds the search up: the search
+    /// starts bounded by a little more than the distance to the hinted row, so it skips what
+    /// lies farther, and still visits the rows in the order it would have and keeps the first
+    /// of equals, so it finds the same row (the nearest) at the same distance to the bit.
+    void nearest(const RowMatrix& queries, std::vector<int>& index, std::vector<double>& distance,
+                 const std::vector<int>& hint = {}) const {
         index.assign(std::size_t(queries.rows()), 0);
         distance.assign(std::size_t(queries.rows()), 0.0);
+        const bool hinted = hint.size() == std::size_t(queries.rows());
         tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, queries.rows(), 64), [&](const auto& r) {
             for (Eigen::Index q = r.begin(); q < r.end(); ++q) {
                 std::size_t at = 0;
                 double d2 = 0.0;
-                search_->knn(queries.row(q).data(), 1, &at, &d2);
+                const int h = hinted ? hint[std::size_t(q)] : -1;
+                bool found = false;
+                if (h >= 0 && h < rows_.rows()) {
+                    // A relative margin far above the rounding of nanoflann's sums and bounds.
+                    const double bound = (rows_.row(h) - queries.row(q)).squaredNorm() * (1.0 + 1e-9) + 1e-300;
+                    found = search_->nearestBelow(queries.row(q).data(), bound, &at, &d2);
+                }
+                if (!found) search_->knn(queries.row(q).data(), 1, &at, &d2);
                 index[std::size_t(q)] = int(at);
                 distance[std::size_t(q)] = std::sqrt(std::max(d2, 0.0));
             }
@@ -465,8 +502,9 @@ public:
         const RowTree sourceTree(std::move(fs));
         std::vector<int> fwd, bwd;
         std::vector<double> df, db;
-        tbb::parallel_invoke([&] { targetTree.nearest(sourceTree.rows(), fwd, df); },
-                             [&] { sourceTree.nearest(targetTree.rows(), bwd, db); });
+        // The last round's matches as hints (the same matches, found sooner).
+        tbb::parallel_invoke([&] { targetTree.nearest(sourceTree.rows(), fwd, df, a.forward); },
+                             [&] { sourceTree.nearest(targetTree.rows(), bwd, db, a.backward); });
         double energy = 0.0;
         for (Eigen::Index i = 0; i < n; ++i) energy += 0.5 * S_.mass(i) * df[std::size_t(i)];
         for (Eigen::Index j = 0; j < m; ++j) energy += 0.5 * T_.mass(j) * db[std::size_t(j)];
