@@ -31,24 +31,10 @@ public:
     }
 
     T pop() {
-        const T first = heap_.front(), last = heap_.back();
+        const T first = heap_.front();
+        heap_.front() = heap_.back();
         heap_.pop_back();
-        const std::size_t n = heap_.size();
-        if (n > 0) {
-            std::size_t i = 0;
-            for (;;) {
-                const std::size_t child = 4 * i + 1;
-                if (child >= n) break;
-                std::size_t best = child;
-                const std::size_t end = std::min(child + 4, n);
-                for (std::size_t c = child + 1; c < end; ++c)
-                    if (heap_[c] < heap_[best]) best = c;
-                if (!(heap_[best] < last)) break;
-                heap_[i] = heap_[best];
-                i = best;
-            }
-            heap_[i] = last;
-        }
+        siftDown(0);
         return first;
     }
 
@@ -77,6 +63,7 @@ private:
         }
         heap_[i] = entry;
     }
+
     std::vector<T> heap_;
 };
 
