@@ -42,6 +42,7 @@ add_library(topomatch STATIC
   src/match.cpp
   src/batch.cpp
   src/method.cpp
+  src/options.cpp
   src/pictures.cpp
   src/refine.cpp
   src/select.cpp

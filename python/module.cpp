@@ -12,6 +12,7 @@
 #include "topomatch/io.h"
 #include "topomatch/levels.h"
 #include "topomatch/method.h"
+#include "topomatch/options.h"
 #include "topomatch/sampling.h"
 #include "topomatch/voxelize.h"
 
@@ -24,9 +25,11 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <csignal>
 #include <exception>
 #include <filesystem>
+#include <map>
 #include <mutex>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -176,50 +179,30 @@ py::array_t<long long> intArray(const std::vector<int>& x) {
     return out;
 }
 
-std::size_t memoryLimit(double gb) {
-    return gb > 0.0 ? std::size_t(gb * 1e9) : std::size_t(0.9 * double(availableMemory()));
-}
-
-template <class T>
-T take(py::dict& o, const char* name) {
-    if (!o.contains(name)) throw std::logic_error(std::string("option ") + name + " not passed by the wrapper");
-    return o[name].cast<T>();
-}
-
 void requireRange(const char* name, double x, double lo, double hi) {
     if (!(x >= lo && x <= hi))
         throw InputError(std::string(name) + ": " + std::to_string(x) + " is outside " + std::to_string(lo) + " to " +
                          std::to_string(hi));
 }
 
-/// The command line's match options (their names with '_' for '-', checked as it checks them).
+/// The command line's match options (their names with '_' for '-'), from options.h's table:
+/// the same checks and messages.
 MethodOptions methodOptions(py::dict o) {
-    MethodOptions m;
-    m.side = parseSideMode(take<std::string>(o, "side"));
-    m.levels.policy = parseLevelPolicy(take<std::string>(o, "level_policy"));
-    m.levels.choice = parseLevelChoice(take<std::string>(o, "level_choice"));
-    m.levels.consensus_levels = take<int>(o, "consensus_levels");
-    requireRange("consensus_levels", m.levels.consensus_levels, 2, 50);
-    const long long voxels = take<long long>(o, "voxels"), outer = take<long long>(o, "outer_voxels");
-    requireRange("voxels", double(voxels), 1000, 2e9);
-    requireRange("outer_voxels", double(outer), 1000, 2e9);
-    m.fields.voxels = std::size_t(voxels);
-    m.fields.outer_voxels = std::size_t(outer);
-    m.fields.padding = take<double>(o, "padding");
-    requireRange("padding", m.fields.padding, 0.0, 4.0);
-    m.fields.max_memory = memoryLimit(take<double>(o, "max_memory"));
-    const std::string distance = take<std::string>(o, "distance");
-    if (distance != "geodesic" && distance != "biharmonic")
-        throw InputError("distance: " + distance + " is not geodesic or biharmonic");
-    m.match.distance = distance == "biharmonic" ? DistanceKind::Biharmonic : DistanceKind::Geodesic;
-    m.match.samples = take<int>(o, "samples");
-    if (m.match.samples != 0) requireRange("samples", m.match.samples, 3, 5000);
-    m.match.eigenpairs = take<int>(o, "eigenpairs");
-    requireRange("eigenpairs", m.match.eigenpairs, 1, 1000);
-    m.match.vertices_per_sample = take<int>(o, "vertices_per_sample");
-    requireRange("vertices_per_sample", m.match.vertices_per_sample, 0, 100000);
-    m.refine.method = parseRefineMethod(take<std::string>(o, "refine"));
-    return m;
+    std::map<std::string, std::string> given;
+    for (const MethodOptionSpec& spec : methodOptionTable()) {
+        if (!o.contains(spec.name.c_str())) throw std::logic_error("option " + spec.name + " not passed by the wrapper");
+        const py::handle value = o[spec.name.c_str()];
+        if (spec.kind == OptionKind::Choice)
+            given[spec.name] = value.cast<std::string>();
+        else if (py::isinstance<py::int_>(value))
+            given[spec.name] = std::to_string(value.cast<long long>());
+        else {
+            char buf[40];
+            std::snprintf(buf, sizeof buf, "%.17g", value.cast<double>());
+            given[spec.name] = buf;
+        }
+    }
+    return methodOptionsFromText(given);
 }
 
 // ---- the Field ------------------------------------------------------------------------------
@@ -329,13 +312,16 @@ PYBIND11_MODULE(_topomatch, m) {
     m.def("defaults", [] {
         const MethodOptions o;
         py::dict d;
-        d["side"] = sideModeName(o.side);
-        d["level_policy"] = levelPolicyName(o.levels.policy);
-        d["level_choice"] = levelChoiceName(o.levels.choice);
-        d["consensus_levels"] = o.levels.consensus_levels;
-        d["voxels"] = o.fields.voxels;
-        d["outer_voxels"] = o.fields.outer_voxels;
-        d["padding"] = o.fields.padding;
+        for (const MethodOptionSpec& spec : methodOptionTable()) {
+            if (spec.name == "max_memory") continue; // the wrapper's 0.0: 90 % of what is available
+            const std::string text = spec.defaultText();
+            if (spec.kind == OptionKind::Choice)
+                d[spec.name.c_str()] = text;
+            else if (spec.kind == OptionKind::Whole)
+                d[spec.name.c_str()] = std::stoll(text);
+            else
+                d[spec.name.c_str()] = std::stod(text);
+        }
         d["tolerance"] = o.fields.tolerance;
         d["step"] = o.levels.step;
         d["distance"] = distanceName(o.match.distance);
@@ -362,8 +348,6 @@ PYBIND11_MODULE(_topomatch, m) {
             if (pairs.ndim() != 2 || pairs.shape(1) != 2)
                 throw InputError("landmarks: expected a (k, 2) array of (source vertex, target vertex) rows");
             if (pairs.shape(0) < 3) throw InputError("landmarks: at least 3 are needed");
-            if (o.refine.method == RefineMethod::None)
-                throw InputError("landmarks: landmarks seed the refinement, which refine='none' turns off");
             const auto p = pairs.unchecked<2>();
             for (py::ssize_t k = 0; k < pairs.shape(0); ++k) {
                 const long long a = p(k, 0), b = p(k, 1);
@@ -373,6 +357,7 @@ PYBIND11_MODULE(_topomatch, m) {
                 o.landmarks.emplace_back(int(a), int(b));
             }
         }
+        validateMethodOptions(o); // with the landmarks: they need the refinement
         const std::string distance = options["distance"].cast<std::string>();
         if (!cache.empty()) makeOutputDirectory(cache);
         Callback report(progress);

@@ -1,5 +1,6 @@
 // The whole method over a list of pairs (see batch.h).
 #include "topomatch/batch.h"
+#include "topomatch/options.h"
 
 #include "topomatch/evaluate.h"
 #include "topomatch/io.h"
@@ -563,6 +564,7 @@ BatchSummary mergeBatch(const std::vector<BatchPair>& pairs, const BatchOptions&
 }
 
 BatchSummary runBatch(const std::vector<BatchPair>& all, const BatchOptions& options) {
+    validateMethodOptions(options.method); // before any pair: one message, not one per pair
     if (fs::exists(options.out_dir) && !fs::is_directory(options.out_dir))
         throw InputError(options.out_dir + ": is a file, not a folder");
     checkShard(options);

@@ -1,5 +1,6 @@
 // The full method end to end (see method.h).
 #include "topomatch/method.h"
+#include "topomatch/options.h"
 
 #include "topomatch/field.h"
 #include "topomatch/io.h"
@@ -948,6 +949,7 @@ private:
 } // namespace
 
 MethodResult matchShapes(const Mesh& source, const Mesh& target, const MethodOptions& options, SweepCache* cache) {
+    validateMethodOptions(options); // what the command line and Python check, for C++ callers too
     for (const auto& [a, b] : options.landmarks)
         if (a < 0 || b < 0 || std::size_t(a) >= source.vertices.size() || std::size_t(b) >= target.vertices.size())
             throw InputError("a landmark vertex is out of range");

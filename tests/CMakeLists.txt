@@ -22,7 +22,8 @@ add_executable(topomatch_tests
   test_method.cpp
   test_pictures.cpp
   test_viewer.cpp
-  test_batch.cpp)
+  test_batch.cpp
+  test_options.cpp)
 target_link_libraries(topomatch_tests PRIVATE topomatch doctest::doctest nlohmann_json::nlohmann_json ZLIB::ZLIB)
 target_compile_options(topomatch_tests PRIVATE ${TM_WARNINGS})
 target_compile_definitions(topomatch_tests PRIVATE

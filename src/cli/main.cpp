@@ -8,6 +8,7 @@
 #include "topomatch/levels.h"
 #include "topomatch/match.h"
 #include "topomatch/method.h"
+#include "topomatch/options.h"
 #include "topomatch/pictures.h"
 #include "topomatch/sampling.h"
 #include "topomatch/progress.h"
@@ -26,6 +27,7 @@
 #include <mutex>
 #include <iostream>
 #include <malloc.h>
+#include <map>
 #include <memory>
 #include <sstream>
 
@@ -61,14 +63,8 @@ struct LevelsArgs {
 
 struct MatchArgs {
     std::string source, target, output, cache, outDir, landmarks, view;
-    // The library's defaults (the option structs of method.h).
-    std::string side = sideModeName(MethodOptions{}.side), distance = distanceName(MatchOptions{}.distance),
-                levelPolicy = levelPolicyName(LevelStageOptions{}.policy),
-                levelChoice = levelChoiceName(LevelStageOptions{}.choice), refine = refineMethodName(RefineOptions{}.method);
-    int samples = MatchOptions{}.samples, eigenpairs = MatchOptions{}.eigenpairs,
-        verticesPerSample = MatchOptions{}.vertices_per_sample, consensusLevels = LevelStageOptions{}.consensus_levels;
-    long long voxels = (long long)defaults::voxels, outerVoxels = (long long)defaults::outer_voxels;
-    double padding = defaults::padding, maxMemoryGB = 0.0;
+    /// The method's options as given (options.h's table; an option not given is not here).
+    std::map<std::string, std::string> method;
 };
 
 struct BatchArgs {
@@ -93,21 +89,10 @@ struct EvalArgs {
 };
 
 MethodOptions methodOptions(const MatchArgs& a) {
-    MethodOptions o;
-    o.side = parseSideMode(a.side);
-    o.levels.policy = parseLevelPolicy(a.levelPolicy);
-    o.levels.choice = parseLevelChoice(a.levelChoice);
-    o.levels.consensus_levels = a.consensusLevels;
-    o.fields.voxels = std::size_t(a.voxels);
-    o.fields.outer_voxels = std::size_t(a.outerVoxels);
-    o.fields.padding = a.padding;
-    o.fields.max_memory = a.maxMemoryGB > 0.0 ? std::size_t(a.maxMemoryGB * 1e9) : std::size_t(0.9 * double(availableMemory()));
-    o.match.samples = a.samples;
-    o.match.distance = a.distance == "biharmonic" ? DistanceKind::Biharmonic : DistanceKind::Geodesic;
-    o.match.eigenpairs = a.eigenpairs;
-    o.match.vertices_per_sample = a.verticesPerSample;
-    o.refine.method = parseRefineMethod(a.refine);
-    return o;
+    std::map<std::string, std::string> given;
+    for (const auto& [name, text] : a.method)
+        if (!text.empty()) given[name] = text; // CLI11 checked it: empty only when not given
+    return methodOptionsFromText(given);
 }
 
 /// A whole number in [lo, hi], written as an integer or in exponent form ("1e9", "5e5"); the
@@ -183,44 +168,13 @@ std::string byDefault(double x) {
     return buf;
 }
 
-/// The options of the method, shared by match and batch.
+/// The options of the method, shared by match and batch: options.h's table.
 void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
-    cmd->add_option("--side", m.side,
-                      "auto (default): deflate or inflate as the shapes need; inner: deflate; outer: inflate; "
-                      "none: the matcher on the input meshes (baseline)")
-        ->check(CLI::IsMember({"auto", "inner", "outer", "none"}));
-    cmd->add_option("--level-policy", m.levelPolicy, "same (default): one level t for both shapes; any: levels may differ")
-        ->check(CLI::IsMember({"same", "any"}));
-    cmd->add_option("--level-choice", m.levelChoice,
-                    "first (default): the shallowest comparable level; consensus: also match deeper levels of that "
-                    "genus 0.04 apart, and replace the first by the one the others agree with most when the first's "
-                    "map is the odd one out (same level policy only)")
-        ->check(CLI::IsMember({"first", "consensus"}));
-    cmd->add_option("--consensus-levels", m.consensusLevels, "consensus: levels matched at most, the first included" +
-                        byDefault(LevelStageOptions{}.consensus_levels))
-        ->check(CLI::Range(2, 50));
-    cmd->add_option("--voxels", m.voxels, "inner fields: interior voxels" + byDefault(double(defaults::voxels)))
-        ->transform(wholeNumber(1000LL, 2000000000LL));
-    cmd->add_option("--outer-voxels", m.outerVoxels, "outer fields: voxels of the padded box" + byDefault(double(defaults::outer_voxels)))
-        ->transform(wholeNumber(1000LL, 2000000000LL));
-    cmd->add_option("--padding", m.padding, "outer fields: box margin, fraction of the largest extent" + byDefault(defaults::padding))
-        ->check(CLI::Range(0.0, 4.0));
-    cmd->add_option("--max-memory", m.maxMemoryGB,
-                    "refuse fields estimated above this many GB (default: 90% of available; batch: shared by the -j pairs)")
-        ->check(CLI::PositiveNumber);
-    cmd->add_option("--distance", m.distance, "geodesic (default) or biharmonic")
-        ->check(CLI::IsMember({"geodesic", "biharmonic"}));
-    cmd->add_option("--samples", m.samples, "samples per surface (default: 80 up to 12.5K vertices, 280 from 20K)")
-        ->check(CLI::Range(3, 5000));
-    cmd->add_option("--eigenpairs", m.eigenpairs, "biharmonic: eigenpairs used" + byDefault(MatchOptions{}.eigenpairs))->check(CLI::Range(1, 1000));
-    cmd->add_option("--refine", m.refine,
-                    "shells (default): refine the method's map on the input meshes by smooth shells; none: the "
-                    "paper's map as published")
-        ->check(CLI::IsMember({"shells", "none"}));
-    cmd->add_option("--vertices-per-sample", m.verticesPerSample,
-                      "meshes over 2.5x this many vertices per sample are matched decimated to it (0: never)" +
-                        byDefault(MatchOptions{}.vertices_per_sample))
-        ->check(CLI::Range(0, 100000));
+    for (const MethodOptionSpec& spec : methodOptionTable()) {
+        CLI::Option* option = cmd->add_option(spec.flag(), m.method[spec.name], spec.help);
+        option->check(CLI::Validator([&spec](std::string& text) { return spec.check(text); }, spec.typeText()));
+        if (spec.kind != OptionKind::Choice) option->type_name(spec.kind == OptionKind::Whole ? "INT" : "FLOAT");
+    }
 }
 
 int runMatch(const MatchArgs& a, const Common& c) {
@@ -233,8 +187,7 @@ int runMatch(const MatchArgs& a, const Common& c) {
             throw InputError("--landmarks " + a.landmarks + ": expected two files, SOURCE.txt,TARGET.txt");
         landmarksA = a.landmarks.substr(0, comma);
         landmarksB = a.landmarks.substr(comma + 1);
-        if (a.refine == "none")
-            throw InputError("--landmarks: landmarks seed the refinement, which --refine none turns off");
+        requireRefinementForLandmarks(methodOptions(a)); // before any work
         requireInputFile(landmarksA, "landmark file");
         requireInputFile(landmarksB, "landmark file");
     }
@@ -295,7 +248,7 @@ int runMatch(const MatchArgs& a, const Common& c) {
         j["target"] = cli::meshReport(a.target, target, targetTopology);
         j["options"] = cli::optionsReport(o);
         j["options_text"] = optionsText(o);
-        append(j, cli::methodReport(r, a.distance));
+        append(j, cli::methodReport(r, distanceName(o.match.distance)));
         j["map"] = r.found ? Json(a.output) : Json(nullptr);
         j["sparse_map"] = r.found ? Json(sparseMapPath(a.output)) : Json(nullptr);
         j["rival_map"] = r.found && r.refined && !r.refinement.rival_dense.empty() ? Json(rivalMapPath(a.output)) : Json(nullptr);
@@ -316,7 +269,7 @@ int runMatch(const MatchArgs& a, const Common& c) {
 
     p.begin("write");
     std::vector<std::string> comments = {"topomatch match " + a.source + " -> " + a.target,
-                                         describeResult(r) + ", distance " + a.distance};
+                                         describeResult(r) + ", distance " + distanceName(o.match.distance)};
     for (const std::string& line : mapMeshComments(a.source, source, a.target, target)) comments.push_back(line);
     comments.push_back("source_vertex target_vertex (0-based)");
     // The page first: should it fail, no map is left behind either. Its notes are what `view`

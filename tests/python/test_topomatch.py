@@ -144,7 +144,7 @@ def test_bad_input_raises_value_error_with_the_command_line_s_message(tmp_path):
     V, F = mesh("torus.off")
     with pytest.raises(ValueError, match="face 0 refers to vertex 99999"):
         topomatch.match(V, np.full((3, 3), 99999), V, F)
-    with pytest.raises(ValueError, match="--side sideways: expected auto, inner, outer or none"):
+    with pytest.raises(ValueError, match="--side: sideways: expected auto, inner, outer or none"):
         topomatch.match(V, F, V, F, side="sideways")
     with pytest.raises(ValueError, match="landmarks: at least 3"):
         topomatch.match(V, F, V, F, landmarks=[[0, 0]])
@@ -152,6 +152,24 @@ def test_bad_input_raises_value_error_with_the_command_line_s_message(tmp_path):
         topomatch.field(V, F, voxels=10)
     with pytest.raises(ValueError):
         topomatch.write_mesh(tmp_path / "x.xyz", V, F)
+
+
+@pytest.mark.parametrize("name, bad", [("side", "sideways"), ("level_choice", "last"), ("consensus_levels", 1),
+                                       ("voxels", 10), ("padding", -1), ("padding", 9.5), ("samples", 2),
+                                       ("eigenpairs", 0), ("refine", "all"), ("max_memory", -1)])
+def test_a_bad_method_option_gets_the_command_line_s_message(tmp_path, name, bad):
+    # Both read options.h's table: the same check, the same words.
+    torus = os.path.join(DATA, "torus.off")
+    flag = "--" + name.replace("_", "-")
+    cli = subprocess.run([CLI, "match", torus, torus, "-o", str(tmp_path / "m.txt"), flag, str(bad)],
+                         capture_output=True, text=True)
+    assert cli.returncode == 2
+    V, F = mesh("torus.off")
+    with pytest.raises(ValueError) as e:
+        topomatch.match(V, F, V, F, **{name: bad})
+    assert str(e.value).startswith(flag + ": ")
+    assert cli.stderr.strip() == "topomatch: " + str(e.value) + " (see --help)"
+    assert not list(tmp_path.iterdir())
 
 
 @pytest.mark.parametrize("V, F, says", [
