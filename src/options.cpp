@@ -150,16 +150,29 @@ std::string MethodOptionSpec::check(std::string& text) const {
             expected += (i == 0 ? "" : i + 1 == choices.size() ? " or " : ", ") + choices[i];
         return text + ": expected " + expected;
     }
+    if (zero_is_automatic) { // 0 in any form
+        char* end = nullptr;
+        if (!text.empty() && std::strtod(text.c_str(), &end) == 0.0 && end == text.c_str() + text.size()) {
+            if (kind == OptionKind::Whole) text = "0";
+            return {};
+        }
+    }
+    std::string problem = checkNumberText(text, kind == OptionKind::Whole, low, high);
+    if (zero_is_automatic && !(0.0 >= low && 0.0 <= high) && problem.find(": outside ") != std::string::npos)
+        problem += " (or 0)";
+    return problem;
+}
+
+std::string checkNumberText(std::string& text, bool whole, double low, double high) {
     char* end = nullptr;
     const double x = std::strtod(text.c_str(), &end);
     if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(x)) return "'" + text + "' is not a number";
-    if (kind == OptionKind::Whole && x != std::floor(x)) return text + ": not a whole number";
-    if (!(x >= low && x <= high) && !(zero_is_automatic && x == 0.0)) {
-        const auto bound = [&](double b) { return kind == OptionKind::Whole ? wholeText(b) : realText(b); };
-        const bool zeroApart = zero_is_automatic && !(0.0 >= low && 0.0 <= high);
-        return text + ": outside " + bound(low) + " to " + bound(high) + (zeroApart ? " (or 0)" : "");
+    if (whole && x != std::floor(x)) return text + ": not a whole number";
+    if (!(x >= low && x <= high)) {
+        const auto bound = [&](double b) { return whole ? wholeText(b) : realText(b); };
+        return text + ": outside " + bound(low) + " to " + bound(high);
     }
-    if (kind == OptionKind::Whole) text = wholeText(x);
+    if (whole) text = wholeText(x);
     return {};
 }
 

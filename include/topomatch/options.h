@@ -63,6 +63,11 @@ void validateMethodOptions(const MethodOptions& options);
 /// validateMethodOptions(); alone for a caller that reads its landmarks later.
 void requireRefinementForLandmarks(const MethodOptions& options);
 
+/// "" when `text` is a number in [low, high] (whole: an integer, in exponent form too, rewritten
+/// as its integer), else the problem: "'x' is not a number", "2.5: not a whole number", "9:
+/// outside 0 to 4". The table's checks, and the command line's other numeric options.
+std::string checkNumberText(std::string& text, bool whole, double low, double high);
+
 /// The field's memory limit for `gigabytes` (the max_memory option): that many GB, or for 0
 /// 90 % of the memory available now.
 std::size_t memoryLimit(double gigabytes);

@@ -95,22 +95,12 @@ MethodOptions methodOptions(const MatchArgs& a) {
     return methodOptionsFromText(given);
 }
 
-/// A whole number in [lo, hi], written as an integer or in exponent form ("1e9", "5e5"); the
-/// option's text is replaced by its integer so that the variable reads it exactly.
+/// A whole number in [lo, hi], written as an integer or in exponent form ("1e9", "5e5"), checked
+/// as the method's options are (options.h); the text is replaced by its integer so that the
+/// variable reads it exactly.
 CLI::Validator wholeNumber(long long lo, long long hi) {
-    return CLI::Validator(
-        [lo, hi](std::string& text) -> std::string {
-            char* end = nullptr;
-            const double x = std::strtod(text.c_str(), &end);
-            if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(x))
-                return "'" + text + "' is not a number";
-            if (x != std::floor(x)) return text + " is not a whole number";
-            if (x < double(lo) || x > double(hi))
-                return text + " is outside " + std::to_string(lo) + " to " + std::to_string(hi);
-            text = std::to_string((long long)x);
-            return {};
-        },
-        "INT in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    return CLI::Validator([lo, hi](std::string& text) { return checkNumberText(text, true, double(lo), double(hi)); },
+                          "INT in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
 }
 
 /// Outputs inside a folder given with --out-dir, and that folder's own name as a file.
