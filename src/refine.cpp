@@ -766,6 +766,169 @@ std::vector<int> denseToInputs(const Shape& S, const Shape& T, const Eigen::Matr
     return dense;
 }
 
+/// `a` from its pose through every shell of `targets`' schedule and the meshes themselves;
+/// returns the schedule.
+std::vector<int> alignThroughShells(const Shape& s, const Shape& t, const std::vector<std::vector<std::pair<int, int>>>& w,
+                                    Alignment& a, const RefineOptions& o, const TargetSide& targets, bool alone = false) {
+    const Aligner aligner(s, t, w, o, targets, alone);
+    const std::vector<int>& shells = targets.shells();
+    aligner.start(a);
+    aligner.run(a, shells);
+    for (int it = 0; it < o.iterations; ++it) aligner.round(a, shells.back(), true);
+    return shells;
+}
+
+/// The other direction for every finalist: the target aligned to the source, seeded by that
+/// finalist's map, once per entry of `fades` (in order), all side by side.
+std::vector<std::vector<Alignment>> reverseAlignments(const Shape& S, const Shape& T, const std::vector<Alignment>& finalists,
+                                                     const std::vector<std::vector<std::pair<int, int>>>& work,
+                                                     const std::vector<double>& fades, const RefineOptions& options) {
+    std::vector<std::vector<Alignment>> backs(finalists.size());
+    // With landmarks each holds them (swapped) instead: one alignment, held to the end (fade 0).
+    std::vector<std::vector<std::vector<std::pair<int, int>>>> seedsOfBack(finalists.size());
+    const std::vector<int> spread = spreadVertices(S, std::size_t(std::max(3, options.reverse_anchors)));
+    for (std::size_t f = 0; f < finalists.size(); ++f) {
+        const Alignment& a = finalists[f];
+        Alignment first;
+        first.name = "reverse";
+        first.seed = 0;
+        seedsOfBack[f].resize(1);
+        std::vector<Eigen::Vector3d> p, q;
+        for (int v : spread) {
+            if (!options.landmarks) seedsOfBack[f][0].emplace_back(a.forward[std::size_t(v)], v);
+            p.push_back(T.X.row(a.forward[std::size_t(v)]).transpose());
+            q.push_back(S.X.row(v).transpose());
+        }
+        anchorPose(p, q, first.R, first.t); // the pose from the finalist's map either way
+        if (options.landmarks)
+            for (const auto& [i, j] : work[0]) seedsOfBack[f][0].emplace_back(j, i);
+        backs[f].assign(fades.size(), first);
+    }
+    const TargetSide sourceTargets(S, shellSchedule(options, Aligner::maxShell(T, S)), options);
+    // Side by side (each on its own: the result does not depend on the thread count); one
+    // alone fits C and τ side by side instead.
+    const std::size_t jobs = finalists.size() * fades.size();
+    tbb::parallel_for(std::size_t(0), jobs, [&](std::size_t job) {
+        const std::size_t f = job / fades.size(), e = job % fades.size();
+        RefineOptions o = options;
+        o.anchor_fade = fades[e];
+        alignThroughShells(T, S, seedsOfBack[f], backs[f][e], o, sourceTargets, jobs == 1);
+    });
+    return backs;
+}
+
+/// How clearly the fit chose: each finalist's map (its closer direction's) against the
+/// winner's (map_distance), and the closest fit among those whose map lies elsewhere (the
+/// rival, its margin, the uncertain flag). Returns the rival's finalist (finalists.size(): none).
+std::size_t describeRival(const Shape& S, const Shape& T, const std::vector<Alignment>& finalists,
+                          const std::vector<std::vector<Alignment>>& backs, const FinalistChoice& choice,
+                          const std::vector<std::size_t>& order, Refinement& out) {
+    const std::vector<std::size_t>& keptBack = choice.kept_reverse;
+    const std::vector<double>& best = choice.fit;
+    const double least = *std::min_element(best.begin(), best.end());
+    const std::size_t chosen = choice.winner;
+    std::size_t rivalIndex = finalists.size();
+    const auto mapOf = [&](std::size_t f) -> const std::vector<int>& {
+        const bool reverse = !backs[f].empty() && backs[f][keptBack[f]].energy < finalists[f].energy;
+        return reverse ? backs[f][keptBack[f]].backward : finalists[f].forward;
+    };
+    const std::vector<int>& winner = mapOf(chosen);
+    double rivalFit = 0.0;
+    for (std::size_t f = 0; f < finalists.size(); ++f) {
+        const std::vector<int>& map = mapOf(f);
+        double d = 0.0;
+        for (Eigen::Index i = 0; i < S.X.rows(); ++i)
+            d += S.mass(i) * (T.X.row(map[std::size_t(i)]) - T.X.row(winner[std::size_t(i)])).norm();
+        out.hypotheses[order[f]].map_distance = d;
+        if (f != chosen && d > kRivalDistance && (out.rival.empty() || best[f] < rivalFit)) {
+            out.rival = out.hypotheses[order[f]].name;
+            rivalFit = best[f];
+            rivalIndex = f;
+            // A gap within a millionth is a tie, as in chooseFinalist().
+            out.margin = best[f] - least <= 1e-6 ? 0.0 : (best[f] - least) / least;
+        }
+    }
+    out.uncertain = !out.rival.empty() && out.margin < kUncertainMargin;
+    return rivalIndex;
+}
+
+/// The map on every input vertex of S from an alignment through shell k: each takes the target
+/// vertex nearest in position and normal among those merged into its coarse image or that
+/// image's neighbours. Forward, the source moves (each input vertex with the coarse vertex it
+/// was merged into); `reversed` (an alignment of T to S), the target.
+std::vector<int> carryToEveryVertex(const Shape& S, const Shape& T, const Alignment& moved, bool reversed, int k,
+                                    double normalWeight) {
+    const auto posed = [&](const Shape& sh) {
+        const Eigen::MatrixXd displacement = sh.phi.leftCols(k) * moved.tau.topRows(k);
+        Eigen::MatrixXd P(Eigen::Index(sh.full.vertices.size()), 3);
+        for (std::size_t v = 0; v < sh.full.vertices.size(); ++v)
+            P.row(Eigen::Index(v)) = (moved.R * sh.full.vertices[v] + moved.t).transpose() + displacement.row(sh.dec.representative[v]);
+        return P;
+    };
+    const auto still = [](const Shape& sh) {
+        Eigen::MatrixXd P(Eigen::Index(sh.full.vertices.size()), 3);
+        for (std::size_t v = 0; v < sh.full.vertices.size(); ++v) P.row(Eigen::Index(v)) = sh.full.vertices[v].transpose();
+        return P;
+    };
+    return reversed ? denseToInputs(S, T, still(S), posed(T), moved.backward, normalWeight)
+                    : denseToInputs(S, T, posed(S), still(T), moved.forward, normalWeight);
+}
+
+/// The starts: poses in the normalised frame that both copies share, one per anchor set with
+/// three anchors or more on the small copies (named by `sets`' order: the seed, the families,
+/// the spectral starts), then the principal-axis poses; only those of `only_starts` if given.
+std::vector<Alignment> startPoses(const Shape& S, const Shape& Sc, const Shape& Tc, const Shape& T,
+                                  const std::vector<const std::vector<std::pair<int, int>>*>& sets, std::size_t firstSpectral,
+                                  const SpectralStarts& spectral, const std::vector<std::vector<std::pair<int, int>>>& workCoarse,
+                                  const RefineOptions& options) {
+    std::vector<Alignment> starts;
+    for (std::size_t k = 0; k < sets.size(); ++k) {
+        if (workCoarse[k].size() < 3) continue;
+        Alignment a;
+        a.name = options.landmarks     ? "landmarks"
+                 : k == 0              ? "seed"
+                 : k >= firstSpectral ? spectral.names[k - firstSpectral]
+                                      : "family " + std::to_string(k + 1);
+        a.seed = int(k);
+        std::vector<Eigen::Vector3d> p, q;
+        for (const auto& [i, j] : *sets[k]) p.push_back(S.full.vertices[std::size_t(i)]), q.push_back(T.full.vertices[std::size_t(j)]);
+        anchorPose(p, q, a.R, a.t);
+        starts.push_back(a);
+    }
+    // With landmarks the principal-axis poses are starts too, each holding the landmarks: a
+    // few landmarks give a poor rigid pose between two poses of a body, and the closest fit
+    // that keeps them is the map.
+    if (options.seedless_starts || starts.empty()) {
+        const Eigen::Vector3d cs = Sc.X.transpose() * Sc.mass, ct = Tc.X.transpose() * Tc.mass;
+        const auto axes = [](const Shape& s, const Eigen::Vector3d& c) {
+            const Eigen::MatrixXd d = s.X.rowwise() - c.transpose();
+            Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(d.transpose() * s.mass.asDiagonal() * d);
+            return Eigen::Matrix3d(es.eigenvectors());
+        };
+        const Eigen::Matrix3d Es = axes(Sc, cs), Et = axes(Tc, ct);
+        const bool holdLandmarks = options.landmarks && !starts.empty();
+        for (int flip = 0; flip < 4; ++flip) {
+            Eigen::Vector3d d(flip & 1 ? -1.0 : 1.0, flip & 2 ? -1.0 : 1.0, 1.0);
+            if ((Et * d.asDiagonal() * Es.transpose()).determinant() < 0) d(2) = -1.0;
+            Alignment a;
+            a.name = std::string("axes ") + (d(0) > 0 ? "+" : "-") + (d(1) > 0 ? "+" : "-") + (d(2) > 0 ? "+" : "-");
+            a.R = Et * d.asDiagonal() * Es.transpose();
+            a.t = ct - a.R * cs;
+            if (holdLandmarks) a.seed = 0;
+            starts.push_back(a);
+        }
+    }
+    if (!options.only_starts.empty()) {
+        std::vector<Alignment> kept;
+        for (const auto& a : starts)
+            if (std::find(options.only_starts.begin(), options.only_starts.end(), a.name) != options.only_starts.end())
+                kept.push_back(a);
+        if (kept.empty()) throw InputError("refine: none of the starts asked for exists");
+        starts = std::move(kept);
+    }
+    return starts;
+}
+
 } // namespace
 
 Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<std::pair<int, int>>& anchors,
@@ -822,62 +985,8 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     out.source_vertices = std::size_t(S.X.rows());
     out.target_vertices = std::size_t(T.X.rows());
 
-    // The starts: poses in the normalised frame that both copies share.
-    std::vector<Alignment> starts;
-    for (std::size_t k = 0; k < sets.size(); ++k) {
-        if (workCoarse[k].size() < 3) continue;
-        Alignment a;
-        a.name = options.landmarks     ? "landmarks"
-                 : k == 0              ? "seed"
-                 : k >= firstSpectral ? spectral.names[k - firstSpectral]
-                                      : "family " + std::to_string(k + 1);
-        a.seed = int(k);
-        std::vector<Eigen::Vector3d> p, q;
-        for (const auto& [i, j] : *sets[k]) p.push_back(S.full.vertices[std::size_t(i)]), q.push_back(T.full.vertices[std::size_t(j)]);
-        anchorPose(p, q, a.R, a.t);
-        starts.push_back(a);
-    }
-    // With landmarks the principal-axis poses are starts too, each holding the landmarks: a
-    // few landmarks give a poor rigid pose between two poses of a body, and the closest fit
-    // that keeps them is the map.
-    if (options.seedless_starts || starts.empty()) {
-        const Eigen::Vector3d cs = Sc.X.transpose() * Sc.mass, ct = Tc.X.transpose() * Tc.mass;
-        const auto axes = [](const Shape& s, const Eigen::Vector3d& c) {
-            const Eigen::MatrixXd d = s.X.rowwise() - c.transpose();
-            Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(d.transpose() * s.mass.asDiagonal() * d);
-            return Eigen::Matrix3d(es.eigenvectors());
-        };
-        const Eigen::Matrix3d Es = axes(Sc, cs), Et = axes(Tc, ct);
-        const bool holdLandmarks = options.landmarks && !starts.empty();
-        for (int flip = 0; flip < 4; ++flip) {
-            Eigen::Vector3d d(flip & 1 ? -1.0 : 1.0, flip & 2 ? -1.0 : 1.0, 1.0);
-            if ((Et * d.asDiagonal() * Es.transpose()).determinant() < 0) d(2) = -1.0;
-            Alignment a;
-            a.name = std::string("axes ") + (d(0) > 0 ? "+" : "-") + (d(1) > 0 ? "+" : "-") + (d(2) > 0 ? "+" : "-");
-            a.R = Et * d.asDiagonal() * Es.transpose();
-            a.t = ct - a.R * cs;
-            if (holdLandmarks) a.seed = 0;
-            starts.push_back(a);
-        }
-    }
-    if (!options.only_starts.empty()) {
-        std::vector<Alignment> kept;
-        for (const auto& a : starts)
-            if (std::find(options.only_starts.begin(), options.only_starts.end(), a.name) != options.only_starts.end())
-                kept.push_back(a);
-        if (kept.empty()) throw InputError("refine: none of the starts asked for exists");
-        starts = std::move(kept);
-    }
+    std::vector<Alignment> starts = startPoses(S, Sc, Tc, T, sets, firstSpectral, spectral, workCoarse, options);
     // Each start through every shell and the meshes themselves; the lowest final energy wins.
-    const auto align = [&](const Shape& s, const Shape& t, const std::vector<std::vector<std::pair<int, int>>>& w, Alignment& a,
-                           const RefineOptions& o, const TargetSide& targets, bool alone = false) {
-        const Aligner aligner(s, t, w, o, targets, alone);
-        const std::vector<int>& shells = targets.shells();
-        aligner.start(a);
-        aligner.run(a, shells);
-        for (int it = 0; it < o.iterations; ++it) aligner.round(a, shells.back(), true);
-        return shells;
-    };
     // The starts are independent: aligned side by side (each on its own, so the result does not
     // depend on the thread count), listed in their order.
     // The target's rows do not depend on the start: made once per pair of copies.
@@ -888,7 +997,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         Tc, shellSchedule(options, options.hypothesis_shell > 0 ? std::min(coarseShells, options.hypothesis_shell) : coarseShells),
         options);
     tbb::parallel_for(std::size_t(0), starts.size(),
-                      [&](std::size_t k) { align(Sc, Tc, workCoarse, starts[k], options, coarseTargets); });
+                      [&](std::size_t k) { alignThroughShells(Sc, Tc, workCoarse, starts[k], options, coarseTargets); });
     out.hypothesis_shells = coarseTargets.shells();
     for (const auto& a : starts) {
         out.hypotheses.push_back({a.name, a.energy, -1.0, false});
@@ -915,7 +1024,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     const TargetSide fineTargets(T, shellSchedule(options, Aligner::maxShell(S, T)), options);
     tbb::parallel_for(std::size_t(0), finalists.size(), [&](std::size_t f) {
         finalists[f] = starts[order[f]];
-        schedules[f] = align(S, T, work, finalists[f], options, fineTargets);
+        schedules[f] = alignThroughShells(S, T, work, finalists[f], options, fineTargets);
     });
     for (std::size_t f = 0; f < order.size(); ++f) {
         out.hypotheses[order[f]].fine_energy = finalists[f].energy;
@@ -933,40 +1042,12 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     const std::vector<double> fades = options.landmarks              ? std::vector<double>{0.0}
                                       : options.reverse_fades.empty() ? std::vector<double>{options.anchor_fade}
                                                                       : options.reverse_fades;
-    std::vector<std::vector<Alignment>> backs(finalists.size());
+    std::vector<std::vector<Alignment>> backs;
     if (options.both_directions) {
-        // With landmarks each holds them (swapped) instead: one alignment, held to the end (fade 0).
-        std::vector<std::vector<std::vector<std::pair<int, int>>>> seedsOfBack(finalists.size());
-        const std::vector<int> spread = spreadVertices(S, std::size_t(std::max(3, options.reverse_anchors)));
-        for (std::size_t f = 0; f < finalists.size(); ++f) {
-            const Alignment& a = finalists[f];
-            Alignment first;
-            first.name = "reverse";
-            first.seed = 0;
-            seedsOfBack[f].resize(1);
-            std::vector<Eigen::Vector3d> p, q;
-            for (int v : spread) {
-                if (!options.landmarks) seedsOfBack[f][0].emplace_back(a.forward[std::size_t(v)], v);
-                p.push_back(T.X.row(a.forward[std::size_t(v)]).transpose());
-                q.push_back(S.X.row(v).transpose());
-            }
-            anchorPose(p, q, first.R, first.t); // the pose from the finalist's map either way
-            if (options.landmarks)
-                for (const auto& [i, j] : work[0]) seedsOfBack[f][0].emplace_back(j, i);
-            backs[f].assign(fades.size(), first);
-        }
-        const TargetSide sourceTargets(S, shellSchedule(options, Aligner::maxShell(T, S)), options);
-        // Side by side (each on its own: the result does not depend on the thread count); one
-        // alone fits C and τ side by side instead.
-        const std::size_t jobs = finalists.size() * fades.size();
-        tbb::parallel_for(std::size_t(0), jobs, [&](std::size_t job) {
-            const std::size_t f = job / fades.size(), e = job % fades.size();
-            RefineOptions o = options;
-            o.anchor_fade = fades[e];
-            align(T, S, seedsOfBack[f], backs[f][e], o, sourceTargets, jobs == 1);
-        });
+        backs = reverseAlignments(S, T, finalists, work, fades, options);
         stage("reverse");
-    }
+    } else
+        backs.resize(finalists.size());
     // Each finalist's closer direction (forward unless the reverse is strictly lower), and of
     // these the closest fit wins. Energies within a millionth of the unit-area shapes' size are
     // float noise (a shape and its copy fit to 1e-6 or less under each of its symmetries): such
@@ -979,39 +1060,11 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     }
     const FinalistChoice choice = chooseFinalist(forwardFits, reverseFits, order);
     const std::vector<std::size_t>& keptBack = choice.kept_reverse;
-    const std::vector<double>& best = choice.fit;
     for (std::size_t f = 0; f < finalists.size(); ++f)
         if (!backs[f].empty()) out.hypotheses[order[f]].reverse_energy = backs[f][keptBack[f]].energy;
-    const double least = *std::min_element(best.begin(), best.end());
     const std::size_t chosen = choice.winner;
     out.hypotheses[order[chosen]].won = true;
-    // How clearly the fit chose: each finalist's map (its closer direction's) against the
-    // winner's, and the closest fit among those whose map lies elsewhere.
-    std::size_t rivalIndex = finalists.size();
-    {
-        const auto mapOf = [&](std::size_t f) -> const std::vector<int>& {
-            const bool reverse = !backs[f].empty() && backs[f][keptBack[f]].energy < finalists[f].energy;
-            return reverse ? backs[f][keptBack[f]].backward : finalists[f].forward;
-        };
-        const std::vector<int>& winner = mapOf(chosen);
-        double rivalFit = 0.0;
-        rivalIndex = finalists.size();
-        for (std::size_t f = 0; f < finalists.size(); ++f) {
-            const std::vector<int>& map = mapOf(f);
-            double d = 0.0;
-            for (Eigen::Index i = 0; i < S.X.rows(); ++i)
-                d += S.mass(i) * (T.X.row(map[std::size_t(i)]) - T.X.row(winner[std::size_t(i)])).norm();
-            out.hypotheses[order[f]].map_distance = d;
-            if (f != chosen && d > kRivalDistance && (out.rival.empty() || best[f] < rivalFit)) {
-                out.rival = out.hypotheses[order[f]].name;
-                rivalFit = best[f];
-                rivalIndex = f;
-                // A gap within a millionth is a tie, as in the choice above.
-                out.margin = best[f] - least <= 1e-6 ? 0.0 : (best[f] - least) / least;
-            }
-        }
-        out.uncertain = !out.rival.empty() && out.margin < kUncertainMargin;
-    }
+    const std::size_t rivalIndex = describeRival(S, T, finalists, backs, choice, order, out);
     out.shells = schedules[chosen];
     Alignment a = std::move(finalists[chosen]);
     out.energy = a.energy;
@@ -1028,32 +1081,16 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
     out.direction = reversed ? "reverse" : "forward";
     if (reversed) out.energy = back.energy;
 
-    // Every input vertex of the source takes the target vertex nearest in position and normal
-    // among those merged into its coarse image or that image's neighbours. Forward, the source
-    // moves (each input vertex with the coarse vertex it was merged into); reversed, the target.
+    // Every input vertex of the source, by the winner's map; when the choice is uncertain, by the
+    // rival's too, carried the same way, for the user to compare.
     const int K = out.shells.back(); // both directions ran the same schedule
-    const auto posed = [](const Shape& sh, const Alignment& al, int k) {
-        const Eigen::MatrixXd displacement = sh.phi.leftCols(k) * al.tau.topRows(k);
-        Eigen::MatrixXd P(Eigen::Index(sh.full.vertices.size()), 3);
-        for (std::size_t v = 0; v < sh.full.vertices.size(); ++v)
-            P.row(Eigen::Index(v)) = (al.R * sh.full.vertices[v] + al.t).transpose() + displacement.row(sh.dec.representative[v]);
-        return P;
-    };
-    const auto still = [](const Shape& sh) {
-        Eigen::MatrixXd P(Eigen::Index(sh.full.vertices.size()), 3);
-        for (std::size_t v = 0; v < sh.full.vertices.size(); ++v) P.row(Eigen::Index(v)) = sh.full.vertices[v].transpose();
-        return P;
-    };
-    const Eigen::MatrixXd Pfull = reversed ? still(S) : posed(S, a, K), Yfull = reversed ? posed(T, back, K) : still(T);
-    out.dense = denseToInputs(S, T, Pfull, Yfull, reversed ? back.backward : a.forward, options.normal_weight);
-    // An uncertain choice: the rival's map too, carried the same way, for the user to compare.
+    out.dense = reversed ? carryToEveryVertex(S, T, back, true, K, options.normal_weight)
+                         : carryToEveryVertex(S, T, a, false, K, options.normal_weight);
     if (out.uncertain && rivalIndex < finalists.size()) {
         const Alignment& ra = finalists[rivalIndex];
         const bool rivalReversed = !backs[rivalIndex].empty() && backs[rivalIndex][keptBack[rivalIndex]].energy < ra.energy;
-        const Alignment& rb = rivalReversed ? backs[rivalIndex][keptBack[rivalIndex]] : ra;
-        const int rivalK = schedules[rivalIndex].back();
-        out.rival_dense = denseToInputs(S, T, rivalReversed ? still(S) : posed(S, ra, rivalK), rivalReversed ? posed(T, rb, rivalK) : still(T),
-                                        rivalReversed ? rb.backward : ra.forward, options.normal_weight);
+        out.rival_dense = carryToEveryVertex(S, T, rivalReversed ? backs[rivalIndex][keptBack[rivalIndex]] : ra, rivalReversed,
+                                             schedules[rivalIndex].back(), options.normal_weight);
     }
     stage("every vertex");
     out.seconds = std::chrono::duration<double>(Clock::now() - begin).count();
