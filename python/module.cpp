@@ -25,7 +25,6 @@
 
 #include <atomic>
 #include <cmath>
-#include <cstdio>
 #include <csignal>
 #include <exception>
 #include <filesystem>
@@ -196,11 +195,8 @@ MethodOptions methodOptions(py::dict o) {
             given[spec.name] = value.cast<std::string>();
         else if (py::isinstance<py::int_>(value))
             given[spec.name] = std::to_string(value.cast<long long>());
-        else {
-            char buf[40];
-            std::snprintf(buf, sizeof buf, "%.17g", value.cast<double>());
-            given[spec.name] = buf;
-        }
+        else
+            given[spec.name] = exactText(value.cast<double>());
     }
     return methodOptionsFromText(given);
 }
@@ -324,11 +320,6 @@ PYBIND11_MODULE(_topomatch, m) {
         }
         d["tolerance"] = o.fields.tolerance;
         d["step"] = o.levels.step;
-        d["distance"] = distanceName(o.match.distance);
-        d["samples"] = o.match.samples;
-        d["eigenpairs"] = o.match.eigenpairs;
-        d["vertices_per_sample"] = o.match.vertices_per_sample;
-        d["refine"] = refineMethodName(o.refine.method);
         d["field_side"] = sideName(FieldOptions{}.side);
         d["field_voxels"] = VoxelizeOptions{}.target_voxels;
         d["field_padding"] = FieldOptions{}.padding;

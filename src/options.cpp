@@ -15,19 +15,6 @@ namespace {
 
 std::string wholeText(double x) { return std::to_string((long long)x); }
 
-std::string realText(double x) {
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.17g", x);
-    return buf;
-}
-
-/// " (default X)" for a help line, X as the library's default prints.
-std::string byDefault(double x) {
-    char buf[48];
-    std::snprintf(buf, sizeof buf, " (default %.10g)", x);
-    return buf;
-}
-
 double number(const std::string& text) { return std::strtod(text.c_str(), nullptr); }
 
 MethodOptionSpec choice(std::string name, std::vector<std::string> choices, std::string help,
@@ -80,28 +67,28 @@ std::vector<MethodOptionSpec> makeTable() {
         [](O& o, const std::string& x) { o.levels.choice = parseLevelChoice(x); }));
     t.push_back(numeric(
         "consensus_levels", OptionKind::Whole, 2, 50,
-        "consensus: levels matched at most, the first included" + byDefault(d.levels.consensus_levels),
+        "consensus: levels matched at most, the first included" + helpDefault(d.levels.consensus_levels),
         [](const O& o) { return wholeText(o.levels.consensus_levels); },
         [](O& o, const std::string& x) { o.levels.consensus_levels = int(number(x)); }));
     t.push_back(numeric(
-        "voxels", OptionKind::Whole, 1000, 2e9, "inner fields: interior voxels" + byDefault(double(d.fields.voxels)),
+        "voxels", OptionKind::Whole, 1000, 2e9, "inner fields: interior voxels" + helpDefault(double(d.fields.voxels)),
         [](const O& o) { return wholeText(double(o.fields.voxels)); },
         [](O& o, const std::string& x) { o.fields.voxels = std::size_t(number(x)); }));
     t.push_back(numeric(
         "outer_voxels", OptionKind::Whole, 1000, 2e9,
-        "outer fields: voxels of the padded box" + byDefault(double(d.fields.outer_voxels)),
+        "outer fields: voxels of the padded box" + helpDefault(double(d.fields.outer_voxels)),
         [](const O& o) { return wholeText(double(o.fields.outer_voxels)); },
         [](O& o, const std::string& x) { o.fields.outer_voxels = std::size_t(number(x)); }));
     t.push_back(numeric(
         "padding", OptionKind::Real, 0.0, 4.0,
-        "outer fields: box margin, fraction of the largest extent" + byDefault(d.fields.padding),
-        [](const O& o) { return realText(o.fields.padding); },
+        "outer fields: box margin, fraction of the largest extent" + helpDefault(d.fields.padding),
+        [](const O& o) { return exactText(o.fields.padding); },
         [](O& o, const std::string& x) { o.fields.padding = number(x); }));
     // MethodOptions holds bytes (0: no limit); the option is in GB, 0 for 90 % of what is available.
     t.push_back(numeric(
         "max_memory", OptionKind::Real, 0.0, 1e6,
         "refuse fields estimated above this many GB (default: 90% of available; batch: shared by the -j pairs)",
-        [](const O& o) { return realText(double(o.fields.max_memory) / 1e9); },
+        [](const O& o) { return exactText(double(o.fields.max_memory) / 1e9); },
         [](O& o, const std::string& x) { o.fields.max_memory = memoryLimit(number(x)); }, true));
     t.push_back(choice(
         "distance", {"geodesic", "biharmonic"}, "geodesic (default) or biharmonic",
@@ -112,7 +99,7 @@ std::vector<MethodOptionSpec> makeTable() {
         [](const O& o) { return wholeText(o.match.samples); },
         [](O& o, const std::string& x) { o.match.samples = int(number(x)); }, true));
     t.push_back(numeric(
-        "eigenpairs", OptionKind::Whole, 1, 1000, "biharmonic: eigenpairs used" + byDefault(d.match.eigenpairs),
+        "eigenpairs", OptionKind::Whole, 1, 1000, "biharmonic: eigenpairs used" + helpDefault(d.match.eigenpairs),
         [](const O& o) { return wholeText(o.match.eigenpairs); },
         [](O& o, const std::string& x) { o.match.eigenpairs = int(number(x)); }));
     t.push_back(choice(
@@ -124,7 +111,7 @@ std::vector<MethodOptionSpec> makeTable() {
     t.push_back(numeric(
         "vertices_per_sample", OptionKind::Whole, 0, 100000,
         "meshes over 2.5x this many vertices per sample are matched decimated to it (0: never)" +
-            byDefault(d.match.vertices_per_sample),
+            helpDefault(d.match.vertices_per_sample),
         [](const O& o) { return wholeText(o.match.vertices_per_sample); },
         [](O& o, const std::string& x) { o.match.vertices_per_sample = int(number(x)); }));
     return t;
@@ -169,7 +156,7 @@ std::string checkNumberText(std::string& text, bool whole, double low, double hi
     if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(x)) return "'" + text + "' is not a number";
     if (whole && x != std::floor(x)) return text + ": not a whole number";
     if (!(x >= low && x <= high)) {
-        const auto bound = [&](double b) { return whole ? wholeText(b) : realText(b); };
+        const auto bound = [&](double b) { return whole ? wholeText(b) : exactText(b); };
         return text + ": outside " + bound(low) + " to " + bound(high);
     }
     if (whole) text = wholeText(x);
@@ -183,8 +170,8 @@ std::string MethodOptionSpec::typeText() const {
         return s + "}";
     }
     const bool whole = kind == OptionKind::Whole;
-    return std::string(whole ? "INT" : "FLOAT") + " in [" + (whole ? wholeText(low) : realText(low)) + ", " +
-           (whole ? wholeText(high) : realText(high)) + "]";
+    return std::string(whole ? "INT" : "FLOAT") + " in [" + (whole ? wholeText(low) : exactText(low)) + ", " +
+           (whole ? wholeText(high) : exactText(high)) + "]";
 }
 
 const std::vector<MethodOptionSpec>& methodOptionTable() {
@@ -231,6 +218,18 @@ void validateMethodOptions(const MethodOptions& options) {
 void requireRefinementForLandmarks(const MethodOptions& options) {
     if (options.refine.method == RefineMethod::None)
         throw InputError("--landmarks: landmarks seed the refinement, which --refine none turns off");
+}
+
+std::string exactText(double x) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g", x);
+    return buf;
+}
+
+std::string helpDefault(double x) {
+    char buf[48];
+    std::snprintf(buf, sizeof buf, " (default %.10g)", x);
+    return buf;
 }
 
 std::size_t memoryLimit(double gigabytes) {

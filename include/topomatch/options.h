@@ -68,6 +68,11 @@ void requireRefinementForLandmarks(const MethodOptions& options);
 /// outside 0 to 4". The table's checks, and the command line's other numeric options.
 std::string checkNumberText(std::string& text, bool whole, double low, double high);
 
+/// `x` as text that reads back as the same double ("%.17g").
+std::string exactText(double x);
+/// " (default X)" for a help line, X as the library's default prints ("%.10g").
+std::string helpDefault(double x);
+
 /// The field's memory limit for `gigabytes` (the max_memory option): that many GB, or for 0
 /// 90 % of the memory available now.
 std::size_t memoryLimit(double gigabytes);

@@ -151,12 +151,6 @@ void append(Json& j, const Json& part) {
     for (auto it = part.begin(); it != part.end(); ++it) j[it.key()] = it.value();
 }
 
-/// " (default X)" for a help text, X as the library's default prints.
-std::string byDefault(double x) {
-    char buf[48];
-    std::snprintf(buf, sizeof buf, " (default %.10g)", x);
-    return buf;
-}
 
 /// The options of the method, shared by match and batch: options.h's table.
 void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
@@ -783,14 +777,14 @@ int main(int argc, char** argv) {
     field->add_option("-o,--output", fa.output, "output FIELD.vdb")->required();
     field->add_option("--side", fa.side, "inner (deflation) or outer (inflation)")
         ->check(CLI::IsMember({"inner", "outer"}));
-    auto* vox = field->add_option("--voxels", fa.voxels, "target number of interior voxels" + byDefault(double(defaults::voxels)))
+    auto* vox = field->add_option("--voxels", fa.voxels, "target number of interior voxels" + helpDefault(double(defaults::voxels)))
                     ->transform(wholeNumber(1000LL, 2000000000LL));
     field->add_option("--voxel-size", fa.voxelSize, "voxel size in mesh units (instead of --voxels)")
         ->check(CLI::PositiveNumber)
         ->excludes(vox);
-    field->add_option("--padding", fa.padding, "outer side: box margin, fraction of the largest extent" + byDefault(defaults::padding))
+    field->add_option("--padding", fa.padding, "outer side: box margin, fraction of the largest extent" + helpDefault(defaults::padding))
         ->check(CLI::Range(0.0, 4.0));
-    field->add_option("--tolerance", fa.tolerance, "relative residual of the solve" + byDefault(defaults::tolerance))
+    field->add_option("--tolerance", fa.tolerance, "relative residual of the solve" + helpDefault(defaults::tolerance))
         ->check(CLI::Range(1e-14, 1e-1));
     field->add_option("--max-memory", fa.maxMemoryGB, "refuse jobs estimated above this many GB (default: 90% of available)")
         ->check(CLI::PositiveNumber);
@@ -801,7 +795,7 @@ int main(int argc, char** argv) {
     LevelsArgs la;
     auto* levels = app.add_subcommand("levels", "level surfaces of a field with their genus");
     levels->add_option("FIELD", la.field, "FIELD.vdb written by 'topomatch field'")->required();
-    levels->add_option("--step", la.step, "level spacing in t" + byDefault(defaults::step));
+    levels->add_option("--step", la.step, "level spacing in t" + helpDefault(defaults::step));
     levels->add_option("--out-dir", la.outDir, "write every level surface into this directory");
     levels->add_option("--format", la.format, "format of the surfaces written: ply, obj or off (default ply)");
     addCommon(levels, common);
@@ -868,7 +862,7 @@ int main(int argc, char** argv) {
     view->add_option("--gt", va.gt, "ground truth, as for eval: also show the error per vertex");
     view->add_option("--max-vertices", va.maxVertices, "with --gt: score at most this many vertices (default: all)");
     view->add_option("--display-vertices", va.displayVertices,
-                     "meshes above this many vertices are shown decimated" + byDefault(double(ViewerOptions{}.display_vertices)))
+                     "meshes above this many vertices are shown decimated" + helpDefault(double(ViewerOptions{}.display_vertices)))
         ->check(CLI::Range(std::size_t(100), std::size_t(5000000)));
     addCommon(view, common);
 
