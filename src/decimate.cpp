@@ -64,6 +64,32 @@ struct Candidate {
     }
 };
 
+/// The coarse mesh of the vertices still `alive` and the faces still alive, each input vertex
+/// represented by the survivor its chain of `parent`s (collapsed onto) ends at.
+Decimation survivors(const Mesh& mesh, const std::vector<char>& alive, const std::vector<int>& parent,
+                     const std::vector<std::array<int, 3>>& faces, const std::vector<char>& faceAlive) {
+    const std::size_t n = mesh.vertices.size();
+    Decimation d;
+    d.decimated = true;
+    std::vector<int> coarse(n, -1);
+    for (std::size_t v = 0; v < n; ++v)
+        if (alive[v]) {
+            coarse[v] = int(d.original.size());
+            d.original.push_back(int(v));
+            d.mesh.vertices.push_back(mesh.vertices[v]);
+        }
+    d.representative.resize(n);
+    for (std::size_t v = 0; v < n; ++v) {
+        int u = int(v);
+        while (coarse[std::size_t(u)] < 0) u = parent[std::size_t(u)];
+        d.representative[v] = coarse[std::size_t(u)];
+    }
+    for (std::size_t f = 0; f < faces.size(); ++f)
+        if (faceAlive[f])
+            d.mesh.faces.push_back({coarse[std::size_t(faces[f][0])], coarse[std::size_t(faces[f][1])], coarse[std::size_t(faces[f][2])]});
+    return d;
+}
+
 } // namespace
 
 Decimation decimate(const Mesh& mesh, std::size_t targetVertices, bool lockNonManifold, bool persist) {
@@ -212,29 +238,12 @@ std::vector<Decimation> decimate(const Mesh& mesh, const std::vector<std::size_t
     bool keepThree = true;
     // The copy as it stands, for the target `target`.
     const auto snapshot = [&](std::size_t target) {
-        Decimation d;
-        d.decimated = true;
+        Decimation d = survivors(mesh, alive, parent, faces, faceAlive);
         if (remaining > target)
             d.short_of_target = "stopped at " + std::to_string(remaining) + " of the " + std::to_string(target) +
                                 " vertices asked for: every collapse left would change the topology, turn or thin a face, "
                                 "or move a boundary vertex" +
                                 (persist ? std::string() : std::string(" or a vertex with three neighbours (persist lets those move)"));
-        std::vector<int> coarse(n, -1);
-        for (std::size_t v = 0; v < n; ++v)
-            if (alive[v]) {
-                coarse[v] = int(d.original.size());
-                d.original.push_back(int(v));
-                d.mesh.vertices.push_back(mesh.vertices[v]);
-            }
-        d.representative.resize(n);
-        for (std::size_t v = 0; v < n; ++v) {
-            int u = int(v);
-            while (coarse[std::size_t(u)] < 0) u = parent[std::size_t(u)];
-            d.representative[v] = coarse[std::size_t(u)];
-        }
-        for (std::size_t f = 0; f < faces.size(); ++f)
-            if (faceAlive[f])
-                d.mesh.faces.push_back({coarse[std::size_t(faces[f][0])], coarse[std::size_t(faces[f][1])], coarse[std::size_t(faces[f][2])]});
         return d;
     };
     // Nothing in a collapse depends on the size asked for: the smaller copies are the same

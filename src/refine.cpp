@@ -85,8 +85,8 @@ struct Shape {
     Eigen::SparseMatrix<double> L; ///< cotangent Laplacian of dec.mesh (Φᵀ L Φ = Λ)
 };
 
-/// The mesh normalised (area-weighted centre at the origin, unit area) and its copy decimated
-/// to at most `maxVertices` (dec and X filled, nothing else).
+/// A shape of the mesh normalised (area-weighted centre at the origin, unit area): `full` only;
+/// prepareShapes() adds the copies.
 Shape normalisedCopy(const Mesh& mesh, const char* which) {
     if (mesh.vertices.size() < 4 || mesh.faces.empty())
         throw InputError(std::string("refine: the ") + which + " mesh has fewer than 4 vertices or no faces");
