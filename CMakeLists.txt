@@ -45,6 +45,7 @@ add_library(topomatch STATIC
   src/options.cpp
   src/pictures.cpp
   src/refine.cpp
+  src/report.cpp
   src/select.cpp
   src/mesh.cpp
   src/transfer.cpp
@@ -60,13 +61,13 @@ add_library(topomatch STATIC
   src/viewer.cpp)
 target_include_directories(topomatch PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(topomatch PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen
-                      PRIVATE OpenMeshCore Spectra::Spectra nanoflann::nanoflann nlohmann_json::nlohmann_json ZLIB::ZLIB)
+target_link_libraries(topomatch PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen nlohmann_json::nlohmann_json
+                      PRIVATE OpenMeshCore Spectra::Spectra nanoflann::nanoflann ZLIB::ZLIB)
 target_compile_options(topomatch PRIVATE ${TM_WARNINGS})
 # Position-independent: the Python module links it into a shared object.
 set_target_properties(topomatch PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_executable(topomatch_cli src/cli/main.cpp src/cli/report.cpp)
+add_executable(topomatch_cli src/cli/main.cpp)
 set_target_properties(topomatch_cli PROPERTIES OUTPUT_NAME topomatch)
 target_link_libraries(topomatch_cli PRIVATE topomatch nlohmann_json::nlohmann_json)
 if(TARGET CLI11::CLI11)
@@ -114,7 +115,7 @@ if(NOT TOPOMATCH_PYTHON STREQUAL "OFF")
   endif()
 endif()
 if(pybind11_FOUND AND NOT TOPOMATCH_PYTHON STREQUAL "OFF")
-  pybind11_add_module(_topomatch MODULE python/module.cpp src/cli/report.cpp)
+  pybind11_add_module(_topomatch MODULE python/module.cpp)
   target_link_libraries(_topomatch PRIVATE topomatch nlohmann_json::nlohmann_json)
   target_compile_options(_topomatch PRIVATE ${TM_WARNINGS})
   # pybind11 links the module with -flto, whose link then warns "using serial compilation of

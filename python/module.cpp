@@ -5,7 +5,7 @@
 // library polls (MethodOptions::cancel) and the call raises KeyboardInterrupt. Progress
 // callbacks may be called from TBB worker threads: they take the GIL first. InputError
 // becomes ValueError with the same one-line message.
-#include "../src/cli/report.h"
+#include "topomatch/report.h"
 
 #include "topomatch/evaluate.h"
 #include "topomatch/field.h"
@@ -169,7 +169,7 @@ py::tuple fromMesh(const Mesh& m) {
     return py::make_tuple(V, F);
 }
 
-py::object toPython(const cli::Json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
+py::object toPython(const Json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
 
 py::array_t<long long> intArray(const std::vector<int>& x) {
     py::array_t<long long> out(py::ssize_t(x.size()));
@@ -205,7 +205,7 @@ MethodOptions methodOptions(py::dict o) {
 
 struct PyField {
     Field field;
-    cli::Json report;
+    Json report;
 };
 
 /// Active voxels of a grid as (n, 3) index coordinates and (n,) values, in index order.
@@ -362,8 +362,8 @@ PYBIND11_MODULE(_topomatch, m) {
                 throw InputError(std::string(e.shape == 0 ? "source" : "target") + ": " + e.what());
             }
         });
-        cli::Json j = cli::methodReport(r, distance);
-        j["options"] = cli::optionsReport(o);
+        Json j = methodReport(r, distance);
+        j["options"] = optionsReport(o);
         j["options_text"] = optionsText(o);
         j["fields_computed"] = store.computed();
         j["fields_reused"] = store.reused();
@@ -437,7 +437,7 @@ PYBIND11_MODULE(_topomatch, m) {
             if (!(out->field.residual <= tolerance))
                 throw std::runtime_error("the solver did not reach the tolerance (residual " +
                                          std::to_string(out->field.residual) + ")");
-            out->report = cli::fieldReport(out->field, vox);
+            out->report = fieldReport(out->field, vox);
             return 0;
         });
         return out;
@@ -515,7 +515,7 @@ PYBIND11_MODULE(_topomatch, m) {
             if (radius <= 0.0 && samples > 0) radius = farthestPointSamples(target, samples).radius;
             e = evaluateMap(target, targetOf, gt, radius, maxVertices);
         }
-        return toPython(cli::evaluationReport(e, gt.hasSymmetric()));
+        return toPython(evaluationReport(e, gt.hasSymmetric()));
     });
 
     m.def("default_sample_count", [](std::size_t vertices) { return defaultSampleCount(vertices); });

@@ -5,9 +5,9 @@
 #include "topomatch/evaluate.h"
 #include "topomatch/io.h"
 #include "topomatch/pictures.h"
+#include "topomatch/report.h"
 #include "topomatch/sampling.h"
 
-#include <nlohmann/json.hpp>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -23,7 +23,6 @@
 #include <sstream>
 
 namespace fs = std::filesystem;
-using Json = nlohmann::ordered_json;
 
 namespace topomatch {
 

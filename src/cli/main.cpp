@@ -1,5 +1,5 @@
 // topomatch command line: a thin layer over the library (design §9).
-#include "report.h"
+#include "topomatch/report.h"
 
 #include "topomatch/batch.h"
 #include "topomatch/evaluate.h"
@@ -33,7 +33,6 @@
 
 namespace fs = std::filesystem;
 using namespace topomatch;
-using cli::Json;
 
 namespace {
 
@@ -146,11 +145,6 @@ Json fieldLevelsJson(const std::string& vdb, const Field& f) {
     return j;
 }
 
-/// Appends the keys of `part` to `j`, in order.
-void append(Json& j, const Json& part) {
-    for (auto it = part.begin(); it != part.end(); ++it) j[it.key()] = it.value();
-}
-
 
 /// The options of the method, shared by match and batch: options.h's table.
 void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
@@ -228,18 +222,18 @@ int runMatch(const MatchArgs& a, const Common& c) {
     const auto report = [&] {
         Json j;
         j["command"] = "match";
-        j["source"] = cli::meshReport(a.source, source, sourceTopology);
-        j["target"] = cli::meshReport(a.target, target, targetTopology);
-        j["options"] = cli::optionsReport(o);
+        j["source"] = meshReport(a.source, source, sourceTopology);
+        j["target"] = meshReport(a.target, target, targetTopology);
+        j["options"] = optionsReport(o);
         j["options_text"] = optionsText(o);
-        append(j, cli::methodReport(r, distanceName(o.match.distance)));
+        appendFields(j, methodReport(r, distanceName(o.match.distance)));
         j["map"] = r.found ? Json(a.output) : Json(nullptr);
         j["sparse_map"] = r.found ? Json(sparseMapPath(a.output)) : Json(nullptr);
         j["rival_map"] = r.found && r.refined && !r.refinement.rival_dense.empty() ? Json(rivalMapPath(a.output)) : Json(nullptr);
         j["view"] = r.found && !a.view.empty() ? Json(a.view) : Json(nullptr);
         j["fields_computed"] = cache.computed();
         j["fields_reused"] = cache.reused();
-        j["seconds_total"] = cli::stageSeconds(p)["total"];
+        j["seconds_total"] = stageSeconds(p)["total"];
         j["peak_memory_mib"] = peakMemoryMiB();
         writeTextFile(c.json, j.dump(2) + "\n");
     };
@@ -472,8 +466,8 @@ int runEval(const EvalArgs& a, const Common& c) {
     if (!c.json.empty()) {
         Json j = mapReport("eval", a.source, a.target, a.map);
         j["gt"] = a.gt;
-        append(j, cli::evaluationReport(e, gt.hasSymmetric()));
-        j["seconds"] = cli::stageSeconds(p);
+        appendFields(j, evaluationReport(e, gt.hasSymmetric()));
+        j["seconds"] = stageSeconds(p);
         writeTextFile(c.json, j.dump(2) + "\n");
     }
     if (!c.quiet)
@@ -515,7 +509,7 @@ int runView(const ViewArgs& a, const Common& c) {
         j["sparse_matches"] = maps.anchors.size();
         j["rival"] = !maps.rival.empty();
         j["errors"] = !maps.errors.empty();
-        j["seconds"] = cli::stageSeconds(p);
+        j["seconds"] = stageSeconds(p);
         writeTextFile(c.json, j.dump(2) + "\n");
     }
     if (!c.quiet)
@@ -586,9 +580,9 @@ int runField(const FieldArgs& a, const Common& c) {
     if (!c.json.empty()) {
         Json j;
         j["command"] = "field";
-        j["input"] = cli::meshReport(a.mesh, mesh, topo);
-        append(j, cli::fieldReport(field, vox));
-        j["seconds"] = cli::stageSeconds(p);
+        j["input"] = meshReport(a.mesh, mesh, topo);
+        appendFields(j, fieldReport(field, vox));
+        j["seconds"] = stageSeconds(p);
         j["peak_memory_mib"] = peakMemoryMiB();
         writeTextFile(c.json, j.dump(2) + "\n");
     }
@@ -644,8 +638,8 @@ int runLevels(const LevelsArgs& a, const Common& c) {
         j["field"] = a.field;
         j["side"] = sideName(field.side);
         j["vmax"] = field.vmax;
-        j["levels"] = cli::levelsReport(sweep)["levels"];
-        j["seconds"] = cli::stageSeconds(p);
+        j["levels"] = levelsReport(sweep)["levels"];
+        j["seconds"] = stageSeconds(p);
         writeTextFile(c.json, j.dump(2) + "\n");
     }
     if (!c.quiet) {

@@ -1,4 +1,13 @@
-// JSON reports of the CLI commands (nlohmann::json, keys in a fixed order).
+// Reports: what the pipeline answers, as JSON objects (nlohmann::ordered_json, keys in a fixed
+// order) for the command line's --json, batch's records and the Python module alike. One
+// function a result kind: meshReport, fieldReport, levelsReport, matchReport, methodReport,
+// evaluationReport, stageSeconds, optionsReport. The one-line texts of a method result (map
+// headers, the rival's note) are describeResult(), describeRefinement() and rivalMapNote() in
+// method.h, next to the maps they head.
+//
+//   topomatch::Json j = topomatch::methodReport(result, "geodesic");
+//   j["options"] = topomatch::optionsReport(options);
+//   std::cout << j.dump(2);
 #pragma once
 
 #include "topomatch/evaluate.h"
@@ -11,9 +20,12 @@
 
 #include <nlohmann/json.hpp>
 
-namespace topomatch::cli {
+namespace topomatch {
 
 using Json = nlohmann::ordered_json;
+
+/// Copies every field of `part` into `j` (a later field of the same name replaces the earlier).
+void appendFields(Json& j, const Json& part);
 
 /// An input mesh: file, counts, boundary and non-manifold edges, components, genus.
 Json meshReport(const std::string& file, const Mesh& mesh, const Topology& topology);
@@ -32,4 +44,4 @@ Json stageSeconds(const Progress& progress);
 /// batch records fingerprint).
 Json optionsReport(const MethodOptions& options);
 
-} // namespace topomatch::cli
+} // namespace topomatch

@@ -1,17 +1,15 @@
-#include "report.h"
+#include "topomatch/report.h"
 
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
 #include <string>
 
-namespace topomatch::cli {
+namespace topomatch {
 
-namespace {
-void append(Json& j, const Json& part) {
+void appendFields(Json& j, const Json& part) {
     for (auto it = part.begin(); it != part.end(); ++it) j[it.key()] = it.value();
 }
-} // namespace
 
 
 Json meshReport(const std::string& file, const Mesh& mesh, const Topology& topo) {
@@ -152,7 +150,7 @@ Json methodReport(const MethodResult& r, const std::string& distance) {
     }
     if (r.found) {
         j["sparse_pairs"] = r.source_samples.size();
-        append(j, matchReport(r.surface_match));
+        appendFields(j, matchReport(r.surface_match));
     } else { // no match was made: nothing to report, not zeros
         for (const char* k : {"sparse_pairs", "samples", "sampling_radius", "D_iso"}) j[k] = nullptr;
     }
@@ -248,4 +246,4 @@ Json optionsReport(const MethodOptions& options) {
     return j;
 }
 
-} // namespace topomatch::cli
+} // namespace topomatch
