@@ -1,4 +1,5 @@
 #include "topomatch/report.h"
+#include "topomatch/field.h"
 
 #include <cmath>
 #include <cstdlib>

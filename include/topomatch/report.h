@@ -11,7 +11,6 @@
 #pragma once
 
 #include "topomatch/evaluate.h"
-#include "topomatch/field.h"
 #include "topomatch/levels.h"
 #include "topomatch/match.h"
 #include "topomatch/method.h"
@@ -21,6 +20,9 @@
 #include <nlohmann/json.hpp>
 
 namespace topomatch {
+
+struct Field;        // field.h and voxelize.h (OpenVDB grids): only referred to here, so that a
+struct Voxelization; // report need not include OpenVDB
 
 using Json = nlohmann::ordered_json;
 
