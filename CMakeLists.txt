@@ -35,30 +35,36 @@ find_package(OpenVDB REQUIRED)
 set(TM_WARNINGS -Wall -Wextra -Wno-maybe-uninitialized)
 
 add_library(topomatch STATIC
-  src/assignment.cpp
-  src/biharmonic.cpp
-  src/decimate.cpp
-  src/evaluate.cpp
-  src/match.cpp
-  src/batch.cpp
-  src/method.cpp
-  src/options.cpp
-  src/pictures.cpp
-  src/refine.cpp
-  src/report.cpp
-  src/select.cpp
-  src/mesh.cpp
-  src/transfer.cpp
-  src/io.cpp
-  src/mapio.cpp
-  src/voxelize.cpp
-  src/field.cpp
-  src/geodesic.cpp
-  src/levels.cpp
-  src/sampling.cpp
-  src/shapes.cpp
-  src/progress.cpp
-  src/viewer.cpp)
+  # the volume half: the shapes as voxels, their fields and level surfaces (docs/design.md §1)
+  src/volume/voxelize.cpp
+  src/volume/field.cpp
+  src/volume/levels.cpp
+  src/volume/select.cpp
+  # the project's own test shapes; implicit solids are meshed through the volume half
+  src/volume/shapes.cpp
+  # the surface half: matching, the dense map and its refinement on meshes
+  src/surface/sampling.cpp
+  src/surface/geodesic.cpp
+  src/surface/biharmonic.cpp
+  src/surface/decimate.cpp
+  src/surface/assignment.cpp
+  src/surface/match.cpp
+  src/surface/transfer.cpp
+  src/surface/refine.cpp
+  src/surface/evaluate.cpp
+  # the pipeline: the method's stages in order, its options, many pairs
+  src/pipeline/method.cpp
+  src/pipeline/options.cpp
+  src/pipeline/batch.cpp
+  # files in and out: meshes, fields, maps, reports, pictures, pages
+  src/io/io.cpp
+  src/io/mapio.cpp
+  src/io/report.cpp
+  src/io/pictures.cpp
+  src/io/viewer.cpp
+  # what every stage shares: the mesh and its topology, progress
+  src/core/mesh.cpp
+  src/core/progress.cpp)
 target_include_directories(topomatch PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(topomatch PUBLIC OpenVDB::openvdb TBB::tbb Eigen3::Eigen nlohmann_json::nlohmann_json
@@ -148,9 +154,9 @@ endif()
 option(TOPOMATCH_FUZZ "Build the libFuzzer targets (clang)" OFF)
 if(TOPOMATCH_FUZZ)
   set(TM_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer -g)
-  add_executable(fuzz_mesh tests/fuzz/fuzz_mesh.cpp src/io.cpp src/mesh.cpp)
+  add_executable(fuzz_mesh tests/fuzz/fuzz_mesh.cpp src/io/io.cpp src/core/mesh.cpp)
   target_link_libraries(fuzz_mesh PRIVATE OpenMeshCore Eigen3::Eigen)
-  add_executable(fuzz_vdb tests/fuzz/fuzz_vdb.cpp src/field.cpp src/io.cpp src/mesh.cpp src/voxelize.cpp)
+  add_executable(fuzz_vdb tests/fuzz/fuzz_vdb.cpp src/volume/field.cpp src/io/io.cpp src/core/mesh.cpp src/volume/voxelize.cpp)
   target_link_libraries(fuzz_vdb PRIVATE OpenVDB::openvdb TBB::tbb Eigen3::Eigen OpenMeshCore nanoflann::nanoflann)
   foreach(t fuzz_mesh fuzz_vdb)
     target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)

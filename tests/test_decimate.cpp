@@ -2,7 +2,7 @@
 #include "topomatch/decimate.h"
 #include "topomatch/shapes.h"
 
-#include "../src/quad_heap.h"
+#include "../src/surface/quad_heap.h"
 
 #include <doctest/doctest.h>
 

@@ -13,10 +13,10 @@
 //   topomatch::writeMesh("out.obj", m);
 #pragma once
 
+#include "topomatch/errors.h"
 #include "topomatch/mesh.h"
 
 #include <array>
-#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <stdexcept>
@@ -25,28 +25,6 @@
 #include <vector>
 
 namespace topomatch {
-
-/// Bad input or usage: the message names the file and the problem; the CLI exits 2.
-struct InputError : std::runtime_error {
-    using std::runtime_error::runtime_error;
-};
-
-/// A job refused before it starts because it would need more memory than allowed
-/// (`--max-memory`); thrown by the voxelizer and the field solver.
-struct MemoryLimitError : InputError {
-    using InputError::InputError;
-};
-
-/// A long call stopped because its caller asked (a `cancel` flag in the options was set):
-/// thrown at the call's next check (a stage, a solver iteration, a shell), nothing written.
-struct Cancelled : std::runtime_error {
-    Cancelled() : std::runtime_error("cancelled") {}
-};
-
-/// Throws Cancelled when `flag` is set (nullptr: never).
-inline void throwIfCancelled(const std::atomic<bool>* flag) {
-    if (flag && flag->load(std::memory_order_relaxed)) throw Cancelled();
-}
 
 /// Reads a mesh; throws InputError on anything it cannot use.
 Mesh readMesh(const std::string& path);

@@ -3,7 +3,7 @@
 
 #include "topomatch/biharmonic.h"
 #include "topomatch/decimate.h"
-#include "topomatch/io.h"
+#include "topomatch/errors.h"
 
 #include <Eigen/Dense>
 #include <nanoflann.hpp>

@@ -1,7 +1,7 @@
 // Topology of triangle meshes: edges, manifoldness, components, genus, hole capping.
 #include "topomatch/mesh.h"
 
-#include "topomatch/io.h"
+#include "topomatch/errors.h"
 
 #include <algorithm>
 #include <cstdint>

@@ -2,7 +2,7 @@
 #include "topomatch/options.h"
 
 #include "topomatch/field.h"
-#include "topomatch/io.h"
+#include "topomatch/errors.h"
 
 #include <cmath>
 #include <cstdio>

@@ -2,7 +2,7 @@
 #include "topomatch/evaluate.h"
 
 #include "topomatch/geodesic.h"
-#include "topomatch/io.h"
+#include "topomatch/errors.h"
 #include "topomatch/sampling.h"
 
 #include <tbb/blocked_range.h>

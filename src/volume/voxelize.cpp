@@ -1,6 +1,6 @@
 // Mesh → narrow-band level set, interior mask and maximal radius (see voxelize.h).
 #include "topomatch/voxelize.h"
-#include "topomatch/io.h"
+#include "topomatch/errors.h"
 #include "huge_vector.h"
 
 #include <nanoflann.hpp>

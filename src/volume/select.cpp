@@ -1,7 +1,7 @@
 // Comparable-level selection and the --side auto rule (see select.h).
 #include "topomatch/select.h"
 
-#include "topomatch/io.h"
+#include "topomatch/errors.h"
 
 #include <algorithm>
 #include <cstdio>
