@@ -11,8 +11,8 @@ mkdir -p "$out"
 
 run() { # name mesh side
   local name=$1 mesh=$2 side=$3
-  # --padding 0.25: the field command's default when the tables in BENCHMARKS.md were made (now 0.1,
-  # the method's); kept so that the outer table stays comparable.
+  # --padding 0.25: the field command's default when the tables of docs/benchmarks/log.md's
+  # "Front half" were made (now 0.1, the method's); kept so that the outer table stays comparable.
   "$bin" field "$data/$mesh" --side "$side" --padding 0.25 -q -o "$out/$name.vdb" --json "$out/$name.field.json"
   "$bin" levels "$out/$name.vdb" -q --json "$out/$name.levels.json"
   python3 - "$name" "$side" "$out/$name.field.json" "$out/$name.levels.json" <<'PY'

@@ -16,7 +16,8 @@ namespace topomatch {
 /// transparent huge pages, which cuts the page faults of first touch by 512×. On this
 /// project's virtual machines a 4 KiB page fault costs several microseconds (5–12 µs measured),
 /// and before this allocator the faults of the solver's arrays were a third of the 500K-voxel
-/// ball's solve (BENCHMARKS.md). Smaller blocks come from operator new.
+/// ball's solve (docs/benchmarks/log.md, "`field` against the bare reference solver, second
+/// pass"). Smaller blocks come from operator new.
 template <class T>
 struct HugeAllocator {
     using value_type = T;
