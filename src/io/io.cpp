@@ -386,82 +386,87 @@ PlyHeader parsePlyHeader(const std::string& path, const std::string& bytes) {
     return h;
 }
 
-/// Reads the body of a PLY file: every element row by row (ASCII tokens separated by any
-/// whitespace, or packed binary of either byte order), keeping vertex x, y, z as doubles and the
-/// faces' vertex_indices (or vertex_index) lists. Counts are checked against what the file can
-/// still hold before anything is reserved for them.
-Mesh readPly(const std::string& path, MeshAttributes* attributes) {
-    const std::string bytes = slurp(path);
-    const PlyHeader h = parsePlyHeader(path, bytes);
-    int vertexElement = -1, faceElement = -1, edgeElement = -1;
-    for (std::size_t e = 0; e < h.elements.size(); ++e) {
-        if (h.elements[e].name == "vertex" && vertexElement < 0) vertexElement = int(e);
-        if (h.elements[e].name == "face" && faceElement < 0) faceElement = int(e);
-        if (h.elements[e].name == "edge" && edgeElement < 0) edgeElement = int(e);
-    }
-    if (vertexElement < 0) throw InputError(path + ": PLY header has no vertex element");
-    int axis[3] = {-1, -1, -1};
-    {
-        const auto& props = h.elements[std::size_t(vertexElement)].properties;
-        for (std::size_t k = 0; k < props.size(); ++k)
-            for (int a = 0; a < 3; ++a)
-                if (!props[k].list && props[k].name == std::string(1, char('x' + a))) axis[a] = int(k);
-        if (axis[0] < 0 || axis[1] < 0 || axis[2] < 0)
-            throw InputError(path + ": PLY vertex element has no x, y and z properties");
-    }
-    // Optional: vertex colours and line segments (read only when asked for).
-    int channel[3] = {-1, -1, -1}, ends[2] = {-1, -1};
-    if (attributes) {
-        const auto& props = h.elements[std::size_t(vertexElement)].properties;
-        const char* names[3] = {"red", "green", "blue"};
-        for (std::size_t k = 0; k < props.size(); ++k)
-            for (int c = 0; c < 3; ++c)
-                if (!props[k].list && props[k].name == names[c]) channel[c] = int(k);
-        if (edgeElement >= 0) {
-            const auto& eprops = h.elements[std::size_t(edgeElement)].properties;
-            for (std::size_t k = 0; k < eprops.size(); ++k)
-                for (int c = 0; c < 2; ++c)
-                    if (!eprops[k].list && eprops[k].name == "vertex" + std::to_string(c + 1)) ends[c] = int(k);
-        }
-    }
-    const bool colors = channel[0] >= 0 && channel[1] >= 0 && channel[2] >= 0;
-    const bool segments = ends[0] >= 0 && ends[1] >= 0;
-    std::vector<std::array<double, 2>> segmentEnds;
+/// Which elements and properties of a PLY header readPly() keeps: the vertex, face and edge
+/// elements, the vertex's x, y, z (and, when attributes are asked for, red, green, blue), the
+/// face's index list and the edge's two ends; -1 where absent.
+struct PlyLayout {
+    int vertex = -1, face = -1, edge = -1;
+    int axis[3] = {-1, -1, -1}, channel[3] = {-1, -1, -1}, ends[2] = {-1, -1};
     int indexList = -1;
-    if (faceElement >= 0) {
-        const auto& props = h.elements[std::size_t(faceElement)].properties;
+    bool colors() const { return channel[0] >= 0 && channel[1] >= 0 && channel[2] >= 0; }
+    bool segments() const { return ends[0] >= 0 && ends[1] >= 0; }
+};
+
+/// The scalar (not list) property named `name` of `el`, or -1.
+int plyScalarProperty(const PlyElement& el, const std::string& name) {
+    int found = -1;
+    for (std::size_t k = 0; k < el.properties.size(); ++k)
+        if (!el.properties[k].list && el.properties[k].name == name) found = int(k);
+    return found;
+}
+
+PlyLayout plyLayout(const std::string& path, const PlyHeader& h, bool attributes) {
+    PlyLayout l;
+    for (std::size_t e = 0; e < h.elements.size(); ++e) {
+        if (h.elements[e].name == "vertex" && l.vertex < 0) l.vertex = int(e);
+        if (h.elements[e].name == "face" && l.face < 0) l.face = int(e);
+        if (h.elements[e].name == "edge" && l.edge < 0) l.edge = int(e);
+    }
+    if (l.vertex < 0) throw InputError(path + ": PLY header has no vertex element");
+    const PlyElement& vertex = h.elements[std::size_t(l.vertex)];
+    for (int a = 0; a < 3; ++a) l.axis[a] = plyScalarProperty(vertex, std::string(1, char('x' + a)));
+    if (l.axis[0] < 0 || l.axis[1] < 0 || l.axis[2] < 0)
+        throw InputError(path + ": PLY vertex element has no x, y and z properties");
+    // Optional: vertex colours and line segments (read only when asked for).
+    if (attributes) {
+        const char* names[3] = {"red", "green", "blue"};
+        for (int c = 0; c < 3; ++c) l.channel[c] = plyScalarProperty(vertex, names[c]);
+        if (l.edge >= 0)
+            for (int c = 0; c < 2; ++c)
+                l.ends[c] = plyScalarProperty(h.elements[std::size_t(l.edge)], "vertex" + std::to_string(c + 1));
+    }
+    if (l.face >= 0) {
+        const auto& props = h.elements[std::size_t(l.face)].properties;
         for (std::size_t k = 0; k < props.size(); ++k)
             if (props[k].list && (props[k].name == "vertex_indices" || props[k].name == "vertex_index"))
-                indexList = int(k);
-        if (indexList < 0) throw InputError(path + ": PLY face element has no vertex_indices list");
+                l.indexList = int(k);
+        if (l.indexList < 0) throw InputError(path + ": PLY face element has no vertex_indices list");
     }
+    return l;
+}
 
-    std::size_t at = h.data;
-    const std::string& b = bytes;
-    const PlyElement* element = nullptr; // the row being read, for messages: "vertex 12"
-    long long row = 0;
-    const auto where = [&] { return element->name + " " + std::to_string(row); };
-    const auto truncated = [&]() {
-        return InputError(path + ": truncated: the PLY data ends in " + where());
-    };
-    // One value of type t, as a double (integers up to 2^53 exactly).
-    const auto value = [&](const PlyType& t) -> double {
-        if (h.format == PlyHeader::Ascii) {
-            while (at < b.size() && std::isspace((unsigned char)b[at])) ++at;
-            const std::size_t start = at;
-            while (at < b.size() && !std::isspace((unsigned char)b[at])) ++at;
-            if (start == at) throw truncated();
-            const std::string_view tok = std::string_view(b).substr(start, at - start);
+/// Reads the values of a PLY body one at a time (ASCII tokens separated by any whitespace, or
+/// packed binary of either byte order), and names the row being read in its messages.
+class PlyValues {
+public:
+    PlyValues(const std::string& path, const std::string& bytes, const PlyHeader& h)
+        : path_(path), b_(bytes), h_(h), at_(h.data) {}
+
+    /// The row being read, for messages: "vertex 12".
+    void at(const PlyElement& element, long long row) {
+        element_ = &element;
+        row_ = row;
+    }
+    std::string where() const { return element_->name + " " + std::to_string(row_); }
+
+    /// One value of type t, as a double (integers up to 2^53 exactly).
+    double value(const PlyType& t) {
+        if (h_.format == PlyHeader::Ascii) {
+            while (at_ < b_.size() && std::isspace((unsigned char)b_[at_])) ++at_;
+            const std::size_t start = at_;
+            while (at_ < b_.size() && !std::isspace((unsigned char)b_[at_])) ++at_;
+            if (start == at_) throw truncated();
+            const std::string_view tok = std::string_view(b_).substr(start, at_ - start);
             double x = 0.0;
             if (!parseNumber(tok, x))
-                throw InputError(path + ": PLY " + where() + ": '" + std::string(tok.substr(0, 20)) + "' is not a number");
+                throw InputError(path_ + ": PLY " + where() + ": '" + std::string(tok.substr(0, 20)) + "' is not a number");
             return x;
         }
-        if (b.size() - at < std::size_t(t.size)) throw truncated();
+        if (b_.size() - at_ < std::size_t(t.size)) throw truncated();
         unsigned char raw[8];
-        std::memcpy(raw, b.data() + at, std::size_t(t.size));
-        at += std::size_t(t.size);
-        const bool little = h.format == PlyHeader::LittleEndian;
+        std::memcpy(raw, b_.data() + at_, std::size_t(t.size));
+        at_ += std::size_t(t.size);
+        const bool little = h_.format == PlyHeader::LittleEndian;
         if (little != nativeLittleEndian()) std::reverse(raw, raw + t.size);
         if (t.kind == PlyType::Float) return t.size == 4 ? plyScalar<float>(raw) : plyScalar<double>(raw);
         if (t.kind == PlyType::Signed)
@@ -471,73 +476,38 @@ Mesh readPly(const std::string& path, MeshAttributes* attributes) {
         return t.size == 1   ? plyScalar<std::uint8_t>(raw)
                : t.size == 2 ? plyScalar<std::uint16_t>(raw)
                              : plyScalar<std::uint32_t>(raw);
-    };
-    // A list's length: a whole number the rest of the file can hold.
-    const auto length = [&](const PlyProperty& p) -> long long {
+    }
+
+    /// A list's length: a whole number the rest of the file can hold.
+    long long length(const PlyProperty& p) {
         const double n = value(p.count);
-        const std::size_t least = h.format == PlyHeader::Ascii ? 2 : std::size_t(p.type.size); // "0 " per ASCII item
-        if (!(n >= 0.0) || n != std::floor(n) || n > double(b.size() - at) / double(least) + 1.0) {
+        const std::size_t least = h_.format == PlyHeader::Ascii ? 2 : std::size_t(p.type.size); // "0 " per ASCII item
+        if (!(n >= 0.0) || n != std::floor(n) || n > double(b_.size() - at_) / double(least) + 1.0) {
             char count[64];
             std::snprintf(count, sizeof count, "%.0f", n);
-            throw InputError(path + ": PLY " + where() + " announces a list of " + count +
+            throw InputError(path_ + ": PLY " + where() + " announces a list of " + count +
                              " items, more than the file holds");
         }
         return (long long)n;
-    };
-
-    Mesh m;
-    // Faces' indices, flat (face f: [faceStart[f], faceStart[f + 1])), checked once every
-    // vertex is known.
-    std::vector<long long> indices;
-    std::vector<std::size_t> faceStart{0};
-    for (std::size_t e = 0; e < h.elements.size(); ++e) {
-        const PlyElement& el = h.elements[e];
-        const bool isVertex = int(e) == vertexElement, isFace = int(e) == faceElement;
-        if (isVertex) m.vertices.reserve(std::size_t(el.count));
-        if (isFace) faceStart.reserve(std::size_t(el.count) + 1);
-        element = &el;
-        const bool isEdge = int(e) == edgeElement && segments;
-        for (row = 0; row < el.count; ++row) {
-            Eigen::Vector3d p = Eigen::Vector3d::Zero();
-            std::array<std::uint8_t, 3> rgb{0, 0, 0};
-            std::array<double, 2> ab{0.0, 0.0};
-            for (std::size_t k = 0; k < el.properties.size(); ++k) {
-                const PlyProperty& prop = el.properties[k];
-                if (!prop.list) {
-                    const double x = value(prop.type);
-                    if (isVertex) {
-                        for (int a = 0; a < 3; ++a)
-                            if (axis[a] == int(k)) p[a] = x;
-                        for (int c = 0; c < 3; ++c)
-                            if (channel[c] == int(k)) // float channels run 0..1, integer ones 0..255
-                                rgb[std::size_t(c)] = std::uint8_t(
-                                    std::isfinite(x)
-                                        ? std::clamp(prop.type.kind == PlyType::Float ? 255.0 * x : x, 0.0, 255.0) + 0.5
-                                        : 0.0);
-                    }
-                    if (isEdge)
-                        for (int c = 0; c < 2; ++c)
-                            if (ends[c] == int(k)) ab[std::size_t(c)] = x;
-                    continue;
-                }
-                const long long n = length(prop);
-                const bool keep = isFace && int(k) == indexList;
-                for (long long i = 0; i < n; ++i) {
-                    const double x = value(prop.type);
-                    if (keep) {
-                        if (x != std::floor(x) || std::abs(x) > 9e15)
-                            throw InputError(path + ": PLY " + where() + ": vertex index " + std::to_string(x) +
-                                             " is not a whole number");
-                        indices.push_back((long long)x);
-                    }
-                }
-                if (keep) faceStart.push_back(indices.size());
-            }
-            if (isVertex) m.vertices.push_back(p);
-            if (isVertex && colors) attributes->colors.push_back(rgb);
-            if (isEdge) segmentEnds.push_back(ab);
-        }
     }
+
+private:
+    InputError truncated() const { return InputError(path_ + ": truncated: the PLY data ends in " + where()); }
+
+    const std::string& path_;
+    const std::string& b_;
+    const PlyHeader& h_;
+    std::size_t at_;
+    const PlyElement* element_ = nullptr;
+    long long row_ = 0;
+};
+
+/// The faces and segments of a PLY body, checked against the vertex count: faces' indices flat
+/// (face f: [faceStart[f], faceStart[f + 1])), fanned into triangles of `m`; segments' ends
+/// into `attributes`.
+void addPlyFaces(const std::string& path, Mesh& m, const std::vector<long long>& indices,
+                 const std::vector<std::size_t>& faceStart, const std::vector<std::array<double, 2>>& segmentEnds,
+                 MeshAttributes* attributes) {
     const long long nv = (long long)m.vertices.size();
     for (std::size_t k = 0; k < segmentEnds.size(); ++k) {
         const auto [a, b] = segmentEnds[k];
@@ -556,6 +526,71 @@ Mesh readPly(const std::string& path, MeshAttributes* attributes) {
                                  std::to_string(idx[k]) + " but there are " + std::to_string(nv));
         fanPolygon(m, idx, count);
     }
+}
+
+/// Reads the body of a PLY file: every element row by row, keeping vertex x, y, z as doubles and
+/// the faces' vertex_indices (or vertex_index) lists. Counts are checked against what the file
+/// can still hold before anything is reserved for them.
+Mesh readPly(const std::string& path, MeshAttributes* attributes) {
+    const std::string bytes = slurp(path);
+    const PlyHeader h = parsePlyHeader(path, bytes);
+    const PlyLayout l = plyLayout(path, h, attributes != nullptr);
+    const bool colors = l.colors(), segments = l.segments();
+    PlyValues in(path, bytes, h);
+
+    Mesh m;
+    std::vector<long long> indices; // the faces' indices, checked once every vertex is known
+    std::vector<std::size_t> faceStart{0};
+    std::vector<std::array<double, 2>> segmentEnds;
+    for (std::size_t e = 0; e < h.elements.size(); ++e) {
+        const PlyElement& el = h.elements[e];
+        const bool isVertex = int(e) == l.vertex, isFace = int(e) == l.face;
+        if (isVertex) m.vertices.reserve(std::size_t(el.count));
+        if (isFace) faceStart.reserve(std::size_t(el.count) + 1);
+        const bool isEdge = int(e) == l.edge && segments;
+        for (long long row = 0; row < el.count; ++row) {
+            in.at(el, row);
+            Eigen::Vector3d p = Eigen::Vector3d::Zero();
+            std::array<std::uint8_t, 3> rgb{0, 0, 0};
+            std::array<double, 2> ab{0.0, 0.0};
+            for (std::size_t k = 0; k < el.properties.size(); ++k) {
+                const PlyProperty& prop = el.properties[k];
+                if (!prop.list) {
+                    const double x = in.value(prop.type);
+                    if (isVertex) {
+                        for (int a = 0; a < 3; ++a)
+                            if (l.axis[a] == int(k)) p[a] = x;
+                        for (int c = 0; c < 3; ++c)
+                            if (l.channel[c] == int(k)) // float channels run 0..1, integer ones 0..255
+                                rgb[std::size_t(c)] = std::uint8_t(
+                                    std::isfinite(x)
+                                        ? std::clamp(prop.type.kind == PlyType::Float ? 255.0 * x : x, 0.0, 255.0) + 0.5
+                                        : 0.0);
+                    }
+                    if (isEdge)
+                        for (int c = 0; c < 2; ++c)
+                            if (l.ends[c] == int(k)) ab[std::size_t(c)] = x;
+                    continue;
+                }
+                const long long n = in.length(prop);
+                const bool keep = isFace && int(k) == l.indexList;
+                for (long long i = 0; i < n; ++i) {
+                    const double x = in.value(prop.type);
+                    if (keep) {
+                        if (x != std::floor(x) || std::abs(x) > 9e15)
+                            throw InputError(path + ": PLY " + in.where() + ": vertex index " + std::to_string(x) +
+                                             " is not a whole number");
+                        indices.push_back((long long)x);
+                    }
+                }
+                if (keep) faceStart.push_back(indices.size());
+            }
+            if (isVertex) m.vertices.push_back(p);
+            if (isVertex && colors) attributes->colors.push_back(rgb);
+            if (isEdge) segmentEnds.push_back(ab);
+        }
+    }
+    addPlyFaces(path, m, indices, faceStart, segmentEnds, attributes);
     return m;
 }
 
