@@ -929,11 +929,9 @@ std::vector<Alignment> startPoses(const Shape& S, const Shape& Sc, const Shape& 
     return starts;
 }
 
-} // namespace
-
-Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<std::pair<int, int>>& anchors,
-                     const RefineOptions& options, const std::vector<std::vector<std::pair<int, int>>>& alternatives) {
-    const auto begin = Clock::now();
+/// Anchors in range on both meshes, and at most 8 spectral sign choices (2^m starts).
+void checkRefineInput(const Mesh& source, const Mesh& target, const std::vector<std::pair<int, int>>& anchors,
+                      const RefineOptions& options, const std::vector<std::vector<std::pair<int, int>>>& alternatives) {
     const auto check = [&](const std::vector<std::pair<int, int>>& pairs) {
         for (const auto& [a, b] : pairs)
             if (a < 0 || b < 0 || std::size_t(a) >= source.vertices.size() || std::size_t(b) >= target.vertices.size())
@@ -944,6 +942,29 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         throw InputError("refine: spectral_starts " + std::to_string(options.spectral_starts) +
                          " is more than 8 (2^m starts)");
     for (const auto& alt : alternatives) check(alt);
+}
+
+/// The finalists: the starts by coarse energy and bending (ties: the earlier start), the first
+/// `finalists` of them, then the seed's start if it is not among them: with the alternatives
+/// there are more starts that come as close on the small copies, and a shape's symmetries tie
+/// exactly.
+std::vector<std::size_t> finalistOrder(const std::vector<Alignment>& starts, int finalists) {
+    std::vector<std::size_t> order(starts.size());
+    std::iota(order.begin(), order.end(), 0);
+    const auto total = [](const Alignment& a) { return a.energy + a.bending; };
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return total(starts[x]) < total(starts[y]); });
+    order.resize(std::min<std::size_t>(order.size(), std::size_t(std::max(1, finalists))));
+    if (!starts.empty() && starts[0].seed == 0 && std::find(order.begin(), order.end(), 0) == order.end())
+        order.push_back(0);
+    return order;
+}
+
+} // namespace
+
+Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<std::pair<int, int>>& anchors,
+                     const RefineOptions& options, const std::vector<std::vector<std::pair<int, int>>>& alternatives) {
+    const auto begin = Clock::now();
+    checkRefineInput(source, target, anchors, options, alternatives);
     // The starts compete on small copies of the meshes, the finalists are aligned on the finer ones.
     Refinement out;
     auto lap = Clock::now();
@@ -1004,16 +1025,7 @@ Refinement refineMap(const Mesh& source, const Mesh& target, const std::vector<s
         out.hypotheses.back().bending = a.bending;
     }
     stage("starts");
-    // The finalists, by coarse energy (ties: the earlier start), are aligned on the finer copies.
-    std::vector<std::size_t> order(starts.size());
-    std::iota(order.begin(), order.end(), 0);
-    const auto total = [](const Alignment& a) { return a.energy + a.bending; };
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return total(starts[x]) < total(starts[y]); });
-    order.resize(std::min<std::size_t>(order.size(), std::size_t(std::max(1, options.finalists))));
-    // The seed's start always reaches the final: with the alternatives there are more starts
-    // that come as close on the small copies, and a shape's symmetries tie exactly.
-    if (!starts.empty() && starts[0].seed == 0 && std::find(order.begin(), order.end(), 0) == order.end())
-        order.push_back(0);
+    const std::vector<std::size_t> order = finalistOrder(starts, options.finalists);
     // The finalists on the finer copies, each then also the other way (below); the closest fit
     // (lowest product-space energy) of any of them in either direction wins. (Each was also
     // aligned with the Dirichlet energy alone until 2026-12-21, for parts glued in the source
