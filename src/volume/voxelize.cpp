@@ -369,7 +369,17 @@ using CentroidTree =
 /// centre crosses the surface, and every surface point has a centre outside within two
 /// voxels), so only the voxels with D ≥ max D − 2 can hold the maximum. Those get d exactly
 /// from the triangles whose centroid lies within D + (the largest centroid-to-corner distance).
-double maximalRadiusVoxels(const openvdb::BoolTree& interior, const Soup& s, double h) {
+/// The parts: deepestVoxels() (the distance transform and the voxels with D ≥ max D − 2),
+/// surfaceTriangles(), then the exact distances from a tree of the surface triangles' centroids.
+double maximalRadiusVoxels(const openvdb::BoolTree& interior, const Soup& s, double h);
+
+/// The voxels that can hold the maximal radius, each with its D.
+struct DeepVoxels {
+    std::vector<openvdb::Coord> coords;
+    std::vector<double> reach; // D, in voxels
+};
+
+DeepVoxels deepestVoxels(const openvdb::BoolTree& interior) {
     openvdb::CoordBBox box;
     interior.evalActiveVoxelBoundingBox(box);
     box.expand(1); // a layer of outside voxels all round
@@ -447,19 +457,18 @@ double maximalRadiusVoxels(const openvdb::BoolTree& interior, const Soup& s, dou
                         found[x].push_back({openvdb::Coord(lo.x() + int(x), lo.y() + int(y), lo.z() + int(z)), d});
                 }
     });
-    std::vector<openvdb::Coord> candidates;
-    std::vector<double> reach;
+    DeepVoxels deep;
     for (const auto& row : found)
-        for (const auto& [c, d] : row) candidates.push_back(c), reach.push_back(d);
-    HugeVector<float>().swap(g);
+        for (const auto& [c, d] : row) deep.coords.push_back(c), deep.reach.push_back(d);
+    return deep;
+}
 
-    // Triangles in voxel units (the grid's index space before its translation). Only those on
-    // the surface of the solid count: a self-intersecting mesh or overlapping parts leave
-    // triangles inside it, which are no boundary. A surface triangle has a voxel outside among
-    // the 27 around its centroid; an inner one, more than a voxel deep, has none.
-    std::vector<Eigen::Vector3d> points(s.points.size());
-    for (std::size_t i = 0; i < points.size(); ++i)
-        points[i] = Eigen::Vector3d(double(s.points[i].x()), double(s.points[i].y()), double(s.points[i].z())) / h;
+/// Which triangles (of `points`, in voxel units) lie on the surface of the solid: a
+/// self-intersecting mesh or overlapping parts leave triangles inside it, which are no
+/// boundary. A surface triangle has a voxel outside among the 27 around its centroid; an inner
+/// one, more than a voxel deep, has none.
+std::vector<char> surfaceTriangles(const openvdb::BoolTree& interior, const Soup& s,
+                                   const std::vector<Eigen::Vector3d>& points) {
     const auto corner = [&](unsigned i) -> const Eigen::Vector3d& { return points[i]; };
     std::vector<char> onSurface(s.triangles.size(), 0);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, s.triangles.size(), 256), [&](const auto& r) {
@@ -474,6 +483,20 @@ double maximalRadiusVoxels(const openvdb::BoolTree& interior, const Soup& s, dou
                         onSurface[k] = !inside.isValueOn(centre + openvdb::Coord(dx, dy, dz));
         }
     });
+    return onSurface;
+}
+
+double maximalRadiusVoxels(const openvdb::BoolTree& interior, const Soup& s, double h) {
+    const DeepVoxels deep = deepestVoxels(interior);
+    const std::vector<openvdb::Coord>& candidates = deep.coords;
+    const std::vector<double>& reach = deep.reach;
+    // Triangles in voxel units (the grid's index space before its translation); only those on
+    // the surface of the solid count.
+    std::vector<Eigen::Vector3d> points(s.points.size());
+    for (std::size_t i = 0; i < points.size(); ++i)
+        points[i] = Eigen::Vector3d(double(s.points[i].x()), double(s.points[i].y()), double(s.points[i].z())) / h;
+    const auto corner = [&](unsigned i) -> const Eigen::Vector3d& { return points[i]; };
+    const std::vector<char> onSurface = surfaceTriangles(interior, s, points);
     const bool any = std::find(onSurface.begin(), onSurface.end(), 1) != onSurface.end(); // else all
     std::vector<std::size_t> surface;
     std::vector<double> radius;
