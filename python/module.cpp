@@ -249,6 +249,251 @@ py::dict fieldMetadata(const Field& f) {
     return d;
 }
 
+// ---- the module's calls -------------------------------------------------------------------
+
+/// read_mesh(path): (V, F) of a mesh file.
+auto readMeshPy(const std::string& path) {
+    Mesh mesh;
+    {
+        py::gil_scoped_release release;
+        mesh = readMesh(path);
+    }
+    return fromMesh(mesh);
+}
+
+/// write_mesh(path, V, F, colors): a mesh file, atomically.
+auto writeMeshPy(const std::string& path, const Doubles& V, const Ints& F, py::object colors) {
+    const Mesh mesh = toMesh(V, F, path);
+    std::vector<std::array<std::uint8_t, 3>> rgb;
+    if (!colors.is_none()) {
+        const auto C = colors.cast<py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>>();
+        if (C.ndim() != 2 || C.shape(1) != 3 || std::size_t(C.shape(0)) != mesh.vertices.size())
+            throw InputError(path + ": colors must be an (n, 3) array of 0..255, one row per vertex");
+        const auto c = C.unchecked<2>();
+        rgb.resize(mesh.vertices.size());
+        for (std::size_t i = 0; i < rgb.size(); ++i)
+            for (int k = 0; k < 3; ++k) rgb[i][std::size_t(k)] = c(py::ssize_t(i), k);
+    }
+    checkOutputs({path}, {});
+    makeOutputDirectories({path});
+    py::gil_scoped_release release;
+    writeMesh(path, mesh, rgb);
+}
+
+/// topology(V, F): the counts, components and genus of a mesh.
+auto topologyPy(const Doubles& V, const Ints& F) {
+    const Topology t = analyzeTopology(toMesh(V, F, "mesh"));
+    py::dict d;
+    d["vertices"] = t.vertices;
+    d["edges"] = t.edges;
+    d["faces"] = t.faces;
+    d["boundary_edges"] = t.boundary_edges;
+    d["nonmanifold_edges"] = t.nonmanifold_edges;
+    d["components"] = t.components;
+    d["closed_manifold"] = t.closed_manifold;
+    d["genus"] = t.genus;
+    return d;
+}
+
+/// defaults(): the keyword defaults of the Python functions, from the library's (options.h's
+/// table, defaults.h and the option structs), so that Python, the command line and C++ callers
+/// cannot drift apart.
+py::dict defaultsPy() {
+    const MethodOptions o;
+    py::dict d;
+    for (const MethodOptionSpec& spec : methodOptionTable()) {
+        if (spec.name == "max_memory") continue; // the wrapper's 0.0: 90 % of what is available
+        const std::string text = spec.defaultText();
+        if (spec.kind == OptionKind::Choice)
+            d[spec.name.c_str()] = text;
+        else if (spec.kind == OptionKind::Whole)
+            d[spec.name.c_str()] = std::stoll(text);
+        else
+            d[spec.name.c_str()] = std::stod(text);
+    }
+    d["tolerance"] = o.fields.tolerance;
+    d["step"] = o.levels.step;
+    d["field_side"] = sideName(FieldOptions{}.side);
+    d["field_voxels"] = VoxelizeOptions{}.target_voxels;
+    d["field_padding"] = FieldOptions{}.padding;
+    d["field_tolerance"] = FieldOptions{}.tolerance;
+    d["level_step"] = LevelOptions{}.step;
+    return d;
+}
+
+/// match(V1, F1, V2, F2, options, landmarks, cache, progress): matchShapes() and its report.
+auto matchPy(const Doubles& V1, const Ints& F1, const Doubles& V2, const Ints& F2, py::dict options,
+             py::object landmarks, const std::string& cache, py::object progress) {
+    const Mesh source = toMesh(V1, F1, "source"), target = toMesh(V2, F2, "target");
+    for (const auto& [mesh, what] : {std::pair{&source, "source"}, std::pair{&target, "target"}})
+        if (mesh->vertices.size() < 4) throw InputError(std::string(what) + ": too few vertices to match");
+    MethodOptions o = methodOptions(options);
+    if (!landmarks.is_none()) {
+        const auto pairs = landmarks.cast<Ints>();
+        if (pairs.ndim() != 2 || pairs.shape(1) != 2)
+            throw InputError("landmarks: expected a (k, 2) array of (source vertex, target vertex) rows");
+        if (pairs.shape(0) < 3) throw InputError("landmarks: at least 3 are needed");
+        const auto p = pairs.unchecked<2>();
+        for (py::ssize_t k = 0; k < pairs.shape(0); ++k) {
+            const long long a = p(k, 0), b = p(k, 1);
+            if (a < 0 || std::size_t(a) >= source.vertices.size() || b < 0 || std::size_t(b) >= target.vertices.size())
+                throw InputError("landmarks: row " + std::to_string(k) + " (" + std::to_string(a) + ", " +
+                                 std::to_string(b) + ") is outside the meshes");
+            o.landmarks.emplace_back(int(a), int(b));
+        }
+    }
+    validateMethodOptions(o); // with the landmarks: they need the refinement
+    const std::string distance = options["distance"].cast<std::string>();
+    if (!cache.empty()) makeOutputDirectory(cache);
+    Callback report(progress);
+    if (report) o.on_stage = [&](const std::string& stage) { report(stage); };
+    SweepCache store(cache);
+    const MethodResult r = runLong(report, [&](const std::atomic<bool>* cancel) {
+        o.cancel = cancel;
+        try {
+            return matchShapes(source, target, o, &store);
+        } catch (const ShapeError& e) {
+            throw InputError(std::string(e.shape == 0 ? "source" : "target") + ": " + e.what());
+        }
+    });
+    Json j = methodReport(r, distance);
+    j["options"] = optionsReport(o);
+    j["options_text"] = optionsText(o);
+    j["fields_computed"] = store.computed();
+    j["fields_reused"] = store.reused();
+    py::dict out;
+    out["found"] = r.found;
+    out["dense"] = intArray(r.dense);
+    out["rival"] = r.refinement.rival_dense.empty() ? py::object(py::none()) : py::object(intArray(r.refinement.rival_dense));
+    py::array_t<long long> sparse({py::ssize_t(r.source_samples.size()), py::ssize_t(2)});
+    auto s = sparse.mutable_unchecked<2>();
+    for (std::size_t k = 0; k < r.source_samples.size(); ++k) {
+        s(py::ssize_t(k), 0) = r.source_samples[k];
+        s(py::ssize_t(k), 1) = r.target_samples[k];
+    }
+    out["sparse"] = sparse;
+    out["report"] = toPython(j);
+    out["warnings"] = r.warnings;
+    out["suggestion"] = r.suggestion;
+    return out;
+}
+
+/// field(V, F, ...): one shape voxelized and its field solved.
+auto fieldPy(const Doubles& V, const Ints& F, const std::string& side, long long voxels, double voxelSize,
+             double padding, double tolerance, const std::string& solver, double maxMemory, py::object progress) {
+    const Mesh mesh = toMesh(V, F, "mesh");
+    requireRange("voxels", double(voxels), 1000, 2e9);
+    requireRange("padding", padding, 0.0, 4.0);
+    if (!(tolerance > 0.0 && tolerance < 1.0)) throw InputError("tolerance: must be between 0 and 1");
+    if (solver != "multigrid" && solver != "jacobi") throw InputError("solver: " + solver + " is not multigrid or jacobi");
+    if (voxelSize < 0.0) throw InputError("voxel_size: must not be negative");
+    const Side s = parseSide(side);
+    Callback report(progress);
+    auto out = std::make_shared<PyField>();
+    runLong(report, [&](const std::atomic<bool>* cancel) {
+        VoxelizeOptions vo;
+        vo.voxel_size = voxelSize;
+        vo.target_voxels = std::size_t(voxels);
+        vo.max_memory = memoryLimit(maxMemory);
+        if (report) report(std::string("voxelize"), 0, 0.0);
+        const Voxelization vox = voxelize(mesh, vo);
+        FieldOptions fo;
+        fo.side = s;
+        fo.padding = padding;
+        fo.tolerance = tolerance;
+        fo.solver = solver == "jacobi" ? Solver::Jacobi : Solver::Multigrid;
+        fo.max_memory = vo.max_memory;
+        fo.on_iteration = [&](int it, double residual) {
+            throwIfCancelled(cancel);
+            if (report) report(std::string("solve"), it, residual);
+        };
+        out->field = solveField(vox, fo);
+        if (!(out->field.residual <= tolerance))
+            throw std::runtime_error("the solver did not reach the tolerance (residual " +
+                                     std::to_string(out->field.residual) + ")");
+        out->report = fieldReport(out->field, vox);
+        return 0;
+    });
+    return out;
+}
+
+/// levels(field, step, progress): the level surfaces of a field and their topology.
+auto levelsPy(const PyField& f, double step, py::object progress) {
+    if (!(step >= 0.001 && step <= 1.0)) throw InputError("step: must be between 0.001 and 1");
+    Callback report(progress);
+    const LevelSweep sweep = runLong(report, [&](const std::atomic<bool>* cancel) {
+        LevelOptions lo;
+        lo.step = step;
+        lo.keep_surfaces = true;
+        lo.on_level = [&](std::size_t done, std::size_t total) {
+            throwIfCancelled(cancel);
+            if (report) report(done, total);
+        };
+        return sweepLevels(f.field, lo);
+    });
+    py::list out;
+    for (std::size_t k = 0; k < sweep.levels.size(); ++k) {
+        const LevelInfo& l = sweep.levels[k];
+        py::dict d;
+        d["t"] = l.t;
+        d["isovalue"] = l.isovalue;
+        const py::tuple mesh = fromMesh(sweep.surfaces[k]);
+        d["vertices"] = mesh[0];
+        d["faces"] = mesh[1];
+        d["components"] = l.components;
+        d["manifold"] = l.manifold;
+        d["genus"] = l.genus;
+        out.append(d);
+    }
+    return out;
+}
+
+/// evaluate(V1, F1, V2, F2, map, truth, ...): a map against ground truth, as eval reports it.
+auto evaluatePy(const Doubles& V1, const Ints& F1, const Doubles& V2, const Ints& F2, const Ints& map,
+                py::object truth, const std::string& spec, const std::string& sourcePath,
+                const std::string& targetPath, double radius, int samples, std::size_t maxVertices) {
+    const Mesh source = toMesh(V1, F1, "source"), target = toMesh(V2, F2, "target");
+    if (map.ndim() != 1 || std::size_t(map.shape(0)) != source.vertices.size())
+        throw InputError("map: expected one target vertex (or -1) per source vertex");
+    std::vector<int> targetOf(source.vertices.size());
+    const auto mp = map.unchecked<1>();
+    for (std::size_t v = 0; v < targetOf.size(); ++v) {
+        const long long t = mp(py::ssize_t(v));
+        if (t < -1 || t >= (long long)target.vertices.size())
+            throw InputError("map: vertex " + std::to_string(v) + " maps to " + std::to_string(t) +
+                             ", outside the target");
+        targetOf[v] = int(t);
+    }
+    GroundTruth gt;
+    if (!truth.is_none()) { // an array: the correct target vertex of each source vertex, -1 for none
+        const auto T = truth.cast<Ints>();
+        if (T.ndim() != 1 || std::size_t(T.shape(0)) != source.vertices.size())
+            throw InputError("truth: expected one target vertex (or -1) per source vertex");
+        const auto t = T.unchecked<1>();
+        for (std::size_t v = 0; v < source.vertices.size(); ++v) {
+            const long long x = t(py::ssize_t(v));
+            if (x < -1 || x >= (long long)target.vertices.size())
+                throw InputError("truth: vertex " + std::to_string(v) + " has " + std::to_string(x) +
+                                 ", outside the target");
+            if (x >= 0) {
+                gt.source.push_back(int(v));
+                gt.direct.push_back({int(x)});
+            }
+        }
+    } else {
+        gt = parseGroundTruth(spec, sourcePath, targetPath, source.vertices.size(), target.vertices.size(), &source,
+                              &target);
+    }
+    Evaluation e;
+    {
+        py::gil_scoped_release release;
+        // D_grd / r: r is the sampling radius of the match's sample count, as eval takes it.
+        if (radius <= 0.0 && samples > 0) radius = farthestPointSamples(target, samples).radius;
+        e = evaluateMap(target, targetOf, gt, radius, maxVertices);
+    }
+    return toPython(evaluationReport(e, gt.hasSymmetric()));
+}
+
 } // namespace
 
 PYBIND11_MODULE(_topomatch, m) {
@@ -262,127 +507,11 @@ PYBIND11_MODULE(_topomatch, m) {
         }
     });
 
-    m.def("read_mesh", [](const std::string& path) {
-        Mesh mesh;
-        {
-            py::gil_scoped_release release;
-            mesh = readMesh(path);
-        }
-        return fromMesh(mesh);
-    });
-
-    m.def("write_mesh", [](const std::string& path, const Doubles& V, const Ints& F, py::object colors) {
-        const Mesh mesh = toMesh(V, F, path);
-        std::vector<std::array<std::uint8_t, 3>> rgb;
-        if (!colors.is_none()) {
-            const auto C = colors.cast<py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>>();
-            if (C.ndim() != 2 || C.shape(1) != 3 || std::size_t(C.shape(0)) != mesh.vertices.size())
-                throw InputError(path + ": colors must be an (n, 3) array of 0..255, one row per vertex");
-            const auto c = C.unchecked<2>();
-            rgb.resize(mesh.vertices.size());
-            for (std::size_t i = 0; i < rgb.size(); ++i)
-                for (int k = 0; k < 3; ++k) rgb[i][std::size_t(k)] = c(py::ssize_t(i), k);
-        }
-        checkOutputs({path}, {});
-        makeOutputDirectories({path});
-        py::gil_scoped_release release;
-        writeMesh(path, mesh, rgb);
-    });
-
-    m.def("topology", [](const Doubles& V, const Ints& F) {
-        const Topology t = analyzeTopology(toMesh(V, F, "mesh"));
-        py::dict d;
-        d["vertices"] = t.vertices;
-        d["edges"] = t.edges;
-        d["faces"] = t.faces;
-        d["boundary_edges"] = t.boundary_edges;
-        d["nonmanifold_edges"] = t.nonmanifold_edges;
-        d["components"] = t.components;
-        d["closed_manifold"] = t.closed_manifold;
-        d["genus"] = t.genus;
-        return d;
-    });
-
-    // The keyword defaults of the Python functions, from the library's (defaults.h and the option
-    // structs), so that Python, the command line and C++ callers cannot drift apart.
-    m.def("defaults", [] {
-        const MethodOptions o;
-        py::dict d;
-        for (const MethodOptionSpec& spec : methodOptionTable()) {
-            if (spec.name == "max_memory") continue; // the wrapper's 0.0: 90 % of what is available
-            const std::string text = spec.defaultText();
-            if (spec.kind == OptionKind::Choice)
-                d[spec.name.c_str()] = text;
-            else if (spec.kind == OptionKind::Whole)
-                d[spec.name.c_str()] = std::stoll(text);
-            else
-                d[spec.name.c_str()] = std::stod(text);
-        }
-        d["tolerance"] = o.fields.tolerance;
-        d["step"] = o.levels.step;
-        d["field_side"] = sideName(FieldOptions{}.side);
-        d["field_voxels"] = VoxelizeOptions{}.target_voxels;
-        d["field_padding"] = FieldOptions{}.padding;
-        d["field_tolerance"] = FieldOptions{}.tolerance;
-        d["level_step"] = LevelOptions{}.step;
-        return d;
-    });
-
-    m.def("match", [](const Doubles& V1, const Ints& F1, const Doubles& V2, const Ints& F2, py::dict options,
-                      py::object landmarks, const std::string& cache, py::object progress) {
-        const Mesh source = toMesh(V1, F1, "source"), target = toMesh(V2, F2, "target");
-        for (const auto& [mesh, what] : {std::pair{&source, "source"}, std::pair{&target, "target"}})
-            if (mesh->vertices.size() < 4) throw InputError(std::string(what) + ": too few vertices to match");
-        MethodOptions o = methodOptions(options);
-        if (!landmarks.is_none()) {
-            const auto pairs = landmarks.cast<Ints>();
-            if (pairs.ndim() != 2 || pairs.shape(1) != 2)
-                throw InputError("landmarks: expected a (k, 2) array of (source vertex, target vertex) rows");
-            if (pairs.shape(0) < 3) throw InputError("landmarks: at least 3 are needed");
-            const auto p = pairs.unchecked<2>();
-            for (py::ssize_t k = 0; k < pairs.shape(0); ++k) {
-                const long long a = p(k, 0), b = p(k, 1);
-                if (a < 0 || std::size_t(a) >= source.vertices.size() || b < 0 || std::size_t(b) >= target.vertices.size())
-                    throw InputError("landmarks: row " + std::to_string(k) + " (" + std::to_string(a) + ", " +
-                                     std::to_string(b) + ") is outside the meshes");
-                o.landmarks.emplace_back(int(a), int(b));
-            }
-        }
-        validateMethodOptions(o); // with the landmarks: they need the refinement
-        const std::string distance = options["distance"].cast<std::string>();
-        if (!cache.empty()) makeOutputDirectory(cache);
-        Callback report(progress);
-        if (report) o.on_stage = [&](const std::string& stage) { report(stage); };
-        SweepCache store(cache);
-        const MethodResult r = runLong(report, [&](const std::atomic<bool>* cancel) {
-            o.cancel = cancel;
-            try {
-                return matchShapes(source, target, o, &store);
-            } catch (const ShapeError& e) {
-                throw InputError(std::string(e.shape == 0 ? "source" : "target") + ": " + e.what());
-            }
-        });
-        Json j = methodReport(r, distance);
-        j["options"] = optionsReport(o);
-        j["options_text"] = optionsText(o);
-        j["fields_computed"] = store.computed();
-        j["fields_reused"] = store.reused();
-        py::dict out;
-        out["found"] = r.found;
-        out["dense"] = intArray(r.dense);
-        out["rival"] = r.refinement.rival_dense.empty() ? py::object(py::none()) : py::object(intArray(r.refinement.rival_dense));
-        py::array_t<long long> sparse({py::ssize_t(r.source_samples.size()), py::ssize_t(2)});
-        auto s = sparse.mutable_unchecked<2>();
-        for (std::size_t k = 0; k < r.source_samples.size(); ++k) {
-            s(py::ssize_t(k), 0) = r.source_samples[k];
-            s(py::ssize_t(k), 1) = r.target_samples[k];
-        }
-        out["sparse"] = sparse;
-        out["report"] = toPython(j);
-        out["warnings"] = r.warnings;
-        out["suggestion"] = r.suggestion;
-        return out;
-    });
+    m.def("read_mesh", &readMeshPy);
+    m.def("write_mesh", &writeMeshPy);
+    m.def("topology", &topologyPy);
+    m.def("defaults", &defaultsPy);
+    m.def("match", &matchPy);
 
     py::class_<PyField, std::shared_ptr<PyField>>(m, "Field")
         .def_property_readonly("metadata", [](const PyField& f) { return fieldMetadata(f.field); })
@@ -405,118 +534,9 @@ PYBIND11_MODULE(_topomatch, m) {
         return f;
     });
 
-    m.def("field", [](const Doubles& V, const Ints& F, const std::string& side, long long voxels, double voxelSize,
-                      double padding, double tolerance, const std::string& solver, double maxMemory, py::object progress) {
-        const Mesh mesh = toMesh(V, F, "mesh");
-        requireRange("voxels", double(voxels), 1000, 2e9);
-        requireRange("padding", padding, 0.0, 4.0);
-        if (!(tolerance > 0.0 && tolerance < 1.0)) throw InputError("tolerance: must be between 0 and 1");
-        if (solver != "multigrid" && solver != "jacobi") throw InputError("solver: " + solver + " is not multigrid or jacobi");
-        if (voxelSize < 0.0) throw InputError("voxel_size: must not be negative");
-        const Side s = parseSide(side);
-        Callback report(progress);
-        auto out = std::make_shared<PyField>();
-        runLong(report, [&](const std::atomic<bool>* cancel) {
-            VoxelizeOptions vo;
-            vo.voxel_size = voxelSize;
-            vo.target_voxels = std::size_t(voxels);
-            vo.max_memory = memoryLimit(maxMemory);
-            if (report) report(std::string("voxelize"), 0, 0.0);
-            const Voxelization vox = voxelize(mesh, vo);
-            FieldOptions fo;
-            fo.side = s;
-            fo.padding = padding;
-            fo.tolerance = tolerance;
-            fo.solver = solver == "jacobi" ? Solver::Jacobi : Solver::Multigrid;
-            fo.max_memory = vo.max_memory;
-            fo.on_iteration = [&](int it, double residual) {
-                throwIfCancelled(cancel);
-                if (report) report(std::string("solve"), it, residual);
-            };
-            out->field = solveField(vox, fo);
-            if (!(out->field.residual <= tolerance))
-                throw std::runtime_error("the solver did not reach the tolerance (residual " +
-                                         std::to_string(out->field.residual) + ")");
-            out->report = fieldReport(out->field, vox);
-            return 0;
-        });
-        return out;
-    });
-
-    m.def("levels", [](const PyField& f, double step, py::object progress) {
-        if (!(step >= 0.001 && step <= 1.0)) throw InputError("step: must be between 0.001 and 1");
-        Callback report(progress);
-        const LevelSweep sweep = runLong(report, [&](const std::atomic<bool>* cancel) {
-            LevelOptions lo;
-            lo.step = step;
-            lo.keep_surfaces = true;
-            lo.on_level = [&](std::size_t done, std::size_t total) {
-                throwIfCancelled(cancel);
-                if (report) report(done, total);
-            };
-            return sweepLevels(f.field, lo);
-        });
-        py::list out;
-        for (std::size_t k = 0; k < sweep.levels.size(); ++k) {
-            const LevelInfo& l = sweep.levels[k];
-            py::dict d;
-            d["t"] = l.t;
-            d["isovalue"] = l.isovalue;
-            const py::tuple mesh = fromMesh(sweep.surfaces[k]);
-            d["vertices"] = mesh[0];
-            d["faces"] = mesh[1];
-            d["components"] = l.components;
-            d["manifold"] = l.manifold;
-            d["genus"] = l.genus;
-            out.append(d);
-        }
-        return out;
-    });
-
-    m.def("evaluate", [](const Doubles& V1, const Ints& F1, const Doubles& V2, const Ints& F2, const Ints& map,
-                         py::object truth, const std::string& spec, const std::string& sourcePath,
-                         const std::string& targetPath, double radius, int samples, std::size_t maxVertices) {
-        const Mesh source = toMesh(V1, F1, "source"), target = toMesh(V2, F2, "target");
-        if (map.ndim() != 1 || std::size_t(map.shape(0)) != source.vertices.size())
-            throw InputError("map: expected one target vertex (or -1) per source vertex");
-        std::vector<int> targetOf(source.vertices.size());
-        const auto mp = map.unchecked<1>();
-        for (std::size_t v = 0; v < targetOf.size(); ++v) {
-            const long long t = mp(py::ssize_t(v));
-            if (t < -1 || t >= (long long)target.vertices.size())
-                throw InputError("map: vertex " + std::to_string(v) + " maps to " + std::to_string(t) +
-                                 ", outside the target");
-            targetOf[v] = int(t);
-        }
-        GroundTruth gt;
-        if (!truth.is_none()) { // an array: the correct target vertex of each source vertex, -1 for none
-            const auto T = truth.cast<Ints>();
-            if (T.ndim() != 1 || std::size_t(T.shape(0)) != source.vertices.size())
-                throw InputError("truth: expected one target vertex (or -1) per source vertex");
-            const auto t = T.unchecked<1>();
-            for (std::size_t v = 0; v < source.vertices.size(); ++v) {
-                const long long x = t(py::ssize_t(v));
-                if (x < -1 || x >= (long long)target.vertices.size())
-                    throw InputError("truth: vertex " + std::to_string(v) + " has " + std::to_string(x) +
-                                     ", outside the target");
-                if (x >= 0) {
-                    gt.source.push_back(int(v));
-                    gt.direct.push_back({int(x)});
-                }
-            }
-        } else {
-            gt = parseGroundTruth(spec, sourcePath, targetPath, source.vertices.size(), target.vertices.size(), &source,
-                                  &target);
-        }
-        Evaluation e;
-        {
-            py::gil_scoped_release release;
-            // D_grd / r: r is the sampling radius of the match's sample count, as eval takes it.
-            if (radius <= 0.0 && samples > 0) radius = farthestPointSamples(target, samples).radius;
-            e = evaluateMap(target, targetOf, gt, radius, maxVertices);
-        }
-        return toPython(evaluationReport(e, gt.hasSymmetric()));
-    });
+    m.def("field", &fieldPy);
+    m.def("levels", &levelsPy);
+    m.def("evaluate", &evaluatePy);
 
     m.def("default_sample_count", [](std::size_t vertices) { return defaultSampleCount(vertices); });
 }
