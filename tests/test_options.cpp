@@ -56,6 +56,53 @@ TEST_CASE("the options start from the option structs' defaults and read back exa
     CHECK_THROWS_AS(methodOptionsFromText({{"voxel", "5"}}), InputError);
 }
 
+TEST_CASE("a default changed in the table changes the help and what match and batch and Python start from") {
+    MethodOptions changed;
+    changed.side = SideMode::Inner;
+    changed.match.samples = 123;
+    changed.fields.padding = 0.25;
+    changed.refine.method = RefineMethod::None;
+    const std::vector<MethodOptionSpec> table = methodOptionTable(changed);
+    REQUIRE(table.size() == methodOptionTable().size());
+    const auto entry = [&](const std::string& name) {
+        for (const MethodOptionSpec& s : table)
+            if (s.name == name) return s;
+        FAIL("no option " << name);
+        return MethodOptionSpec{};
+    };
+    // The help lines (the command line's --help prints them) state the new defaults.
+    CHECK(entry("side").help.find("inner (default): deflate") != std::string::npos);
+    CHECK(entry("side").help.find("auto (default)") == std::string::npos);
+    CHECK(entry("samples").help == "samples per surface (default 123)");
+    CHECK(entry("padding").help.find("(default 0.25)") != std::string::npos);
+    CHECK(entry("refine").help.find("none (default): ") != std::string::npos);
+    // What match and batch build from the user's text (nothing given, or one option), and
+    // Python's keyword defaults (defaultText()), start from them.
+    const MethodOptions none = methodOptionsFromText({}, table);
+    CHECK(none.side == SideMode::Inner);
+    CHECK(none.match.samples == 123);
+    CHECK(none.fields.padding == 0.25);
+    CHECK(none.refine.method == RefineMethod::None);
+    const MethodOptions one = methodOptionsFromText({{"samples", "90"}}, table);
+    CHECK(one.match.samples == 90);
+    CHECK(one.side == SideMode::Inner);
+    CHECK(entry("samples").defaultText() == "123");
+    CHECK(entry("side").defaultText() == "inner");
+    // The other entries are those of the table the doors use.
+    for (const MethodOptionSpec& spec : methodOptionTable()) {
+        CAPTURE(spec.name);
+        const MethodOptionSpec other = entry(spec.name);
+        CHECK(other.typeText() == spec.typeText());
+        if (spec.name != "side" && spec.name != "samples" && spec.name != "padding" && spec.name != "refine") {
+            CHECK(other.help == spec.help);
+            CHECK(other.defaultText() == spec.defaultText());
+        }
+    }
+    // The shipped table states the struct defaults: a default of 0 says what 0 does.
+    CHECK(methodOption("samples").help == "samples per surface (default: 80 up to 12.5K vertices, 280 from 20K)");
+    CHECK(methodOption("side").help.rfind("auto (default): ", 0) == 0);
+}
+
 TEST_CASE("a bad value gets one message from the table, the command line and the library's checks") {
     CHECK(libraryMessage("side", "sideways") == "--side: sideways: expected auto, inner, outer or none");
     CHECK(libraryMessage("voxels", "12345.6") == "--voxels: 12345.6: not a whole number");

@@ -34,28 +34,36 @@ struct MethodOptionSpec {
     std::vector<std::string> choices; ///< Choice: the names it takes
     double low = 0.0, high = 0.0;     ///< Whole and Real: the range, both ends included
     bool zero_is_automatic = false;   ///< 0 is taken too, for "the library decides"
-    std::string help;                 ///< the command line's help line, the default in it
+    std::string default_text;         ///< the default, as get() writes it (from the defaults the table was made with)
+    std::string help;                 ///< the command line's help line, the default in it (made from default_text)
     std::string (*get)(const MethodOptions&) = nullptr;          ///< the value, as text that set() reads back exactly
     void (*set)(MethodOptions&, const std::string&) = nullptr;   ///< from text that check passed
 
     std::string flag() const;         ///< "--level-policy"
-    std::string defaultText() const;  ///< get(MethodOptions{}): what the command line and Python start from
+    const std::string& defaultText() const { return default_text; } ///< what the command line and Python start from
     /// "" when `text` is a value of this option, else the problem ("sideways: expected auto, inner,
     /// outer or none"). A whole number's text is rewritten as its integer.
     std::string check(std::string& text) const;
     std::string typeText() const;     ///< for a help line: "{auto,inner,outer,none}", "INT in [1000, 2000000000]"
 };
 
-/// Every option of `match` and `batch` that sets MethodOptions, in the help's order.
+/// Every option of `match` and `batch` that sets MethodOptions, in the help's order, its
+/// defaults (and the help lines that state them) read from MethodOptions{}: the table the
+/// command line and Python use.
 const std::vector<MethodOptionSpec>& methodOptionTable();
+/// The same table with its defaults read from `defaults`: what the command line's help, its
+/// `match` and `batch` and Python's defaults() would show and start from were the option
+/// structs' defaults those (the options' tests change a default this way).
+std::vector<MethodOptionSpec> methodOptionTable(const MethodOptions& defaults);
 /// The entry called `name` (std::logic_error for no such option: a caller's bug).
 const MethodOptionSpec& methodOption(const std::string& name);
 
 /// Sets one option from text, checked: InputError "--NAME: VALUE: problem".
 void setMethodOption(MethodOptions& options, const std::string& name, std::string text);
-/// MethodOptions{} with every table option set from its defaultText(), then those in `given`
+/// MethodOptions{} with every option of `table` set from its defaultText(), then those in `given`
 /// (InputError for a bad value or an unknown name): what the command line and Python build.
-MethodOptions methodOptionsFromText(const std::map<std::string, std::string>& given);
+MethodOptions methodOptionsFromText(const std::map<std::string, std::string>& given,
+                                    const std::vector<MethodOptionSpec>& table = methodOptionTable());
 /// Each table option's value through its check, and the rules between options (landmarks need
 /// the refinement): InputError with the message a bad text of that value gets.
 void validateMethodOptions(const MethodOptions& options);

@@ -17,103 +17,115 @@ std::string wholeText(double x) { return std::to_string((long long)x); }
 
 double number(const std::string& text) { return std::strtod(text.c_str(), nullptr); }
 
-MethodOptionSpec choice(std::string name, std::vector<std::string> choices, std::string help,
-                        std::string (*get)(const MethodOptions&), void (*set)(MethodOptions&, const std::string&)) {
+/// A choice's help: "NAME: what it does; ..." with " (default)" after the default's name.
+std::string choiceHelp(const std::vector<std::pair<std::string, std::string>>& described, const std::string& chosen) {
+    std::string help;
+    for (const auto& [name, what] : described)
+        help += (help.empty() ? "" : "; ") + name + (name == chosen ? " (default)" : "") + ": " + what;
+    return help;
+}
+
+MethodOptionSpec choice(std::string name, std::vector<std::pair<std::string, std::string>> described,
+                        std::string (*get)(const MethodOptions&), void (*set)(MethodOptions&, const std::string&),
+                        const MethodOptions& defaults) {
     MethodOptionSpec s;
     s.name = std::move(name);
     s.kind = OptionKind::Choice;
-    s.choices = std::move(choices);
-    s.help = std::move(help);
+    for (const auto& d : described) s.choices.push_back(d.first);
     s.get = get;
     s.set = set;
+    s.default_text = get(defaults);
+    s.help = choiceHelp(described, s.default_text);
     return s;
 }
 
+/// A number's entry; its help ends with the default, or for a default of 0 where
+/// `zeroMeans` is given, with what 0 does.
 MethodOptionSpec numeric(std::string name, OptionKind kind, double low, double high, std::string help,
                          std::string (*get)(const MethodOptions&), void (*set)(MethodOptions&, const std::string&),
-                         bool zeroIsAutomatic = false) {
+                         const MethodOptions& defaults, std::string zeroMeans = {}) {
     MethodOptionSpec s;
     s.name = std::move(name);
     s.kind = kind;
     s.low = low;
     s.high = high;
-    s.zero_is_automatic = zeroIsAutomatic;
-    s.help = std::move(help);
+    s.zero_is_automatic = !zeroMeans.empty();
     s.get = get;
     s.set = set;
+    s.default_text = get(defaults);
+    const double x = number(s.default_text);
+    s.help = std::move(help) + (x == 0.0 && s.zero_is_automatic ? " (default: " + zeroMeans + ")" : helpDefault(x));
     return s;
 }
 
-std::vector<MethodOptionSpec> makeTable() {
+std::vector<MethodOptionSpec> makeTable(const MethodOptions& d) {
     using O = MethodOptions;
-    const MethodOptions d;
     std::vector<MethodOptionSpec> t;
     t.push_back(choice(
-        "side", {"auto", "inner", "outer", "none"},
-        "auto (default): deflate or inflate as the shapes need; inner: deflate; outer: inflate; none: the matcher on "
-        "the input meshes (baseline)",
+        "side",
+        {{"auto", "deflate or inflate as the shapes need"},
+         {"inner", "deflate"},
+         {"outer", "inflate"},
+         {"none", "the matcher on the input meshes (baseline)"}},
         [](const O& o) { return std::string(sideModeName(o.side)); },
-        [](O& o, const std::string& x) { o.side = parseSideMode(x); }));
+        [](O& o, const std::string& x) { o.side = parseSideMode(x); }, d));
     t.push_back(choice(
-        "level_policy", {"same", "any"}, "same (default): one level t for both shapes; any: levels may differ",
+        "level_policy", {{"same", "one level t for both shapes"}, {"any", "levels may differ"}},
         [](const O& o) { return std::string(levelPolicyName(o.levels.policy)); },
-        [](O& o, const std::string& x) { o.levels.policy = parseLevelPolicy(x); }));
+        [](O& o, const std::string& x) { o.levels.policy = parseLevelPolicy(x); }, d));
     t.push_back(choice(
-        "level_choice", {"first", "consensus"},
-        "first (default): the shallowest comparable level; consensus: also match deeper levels of that genus 0.04 "
-        "apart, and replace the first by the one the others agree with most when the first's map is the odd one out "
-        "(same level policy only)",
+        "level_choice",
+        {{"first", "the shallowest comparable level"},
+         {"consensus", "also match deeper levels of that genus 0.04 apart, and replace the first by the one the others "
+                       "agree with most when the first's map is the odd one out (same level policy only)"}},
         [](const O& o) { return std::string(levelChoiceName(o.levels.choice)); },
-        [](O& o, const std::string& x) { o.levels.choice = parseLevelChoice(x); }));
+        [](O& o, const std::string& x) { o.levels.choice = parseLevelChoice(x); }, d));
     t.push_back(numeric(
-        "consensus_levels", OptionKind::Whole, 2, 50,
-        "consensus: levels matched at most, the first included" + helpDefault(d.levels.consensus_levels),
+        "consensus_levels", OptionKind::Whole, 2, 50, "consensus: levels matched at most, the first included",
         [](const O& o) { return wholeText(o.levels.consensus_levels); },
-        [](O& o, const std::string& x) { o.levels.consensus_levels = int(number(x)); }));
+        [](O& o, const std::string& x) { o.levels.consensus_levels = int(number(x)); }, d));
     t.push_back(numeric(
-        "voxels", OptionKind::Whole, 1000, 2e9, "inner fields: interior voxels" + helpDefault(double(d.fields.voxels)),
+        "voxels", OptionKind::Whole, 1000, 2e9, "inner fields: interior voxels",
         [](const O& o) { return wholeText(double(o.fields.voxels)); },
-        [](O& o, const std::string& x) { o.fields.voxels = std::size_t(number(x)); }));
+        [](O& o, const std::string& x) { o.fields.voxels = std::size_t(number(x)); }, d));
     t.push_back(numeric(
-        "outer_voxels", OptionKind::Whole, 1000, 2e9,
-        "outer fields: voxels of the padded box" + helpDefault(double(d.fields.outer_voxels)),
+        "outer_voxels", OptionKind::Whole, 1000, 2e9, "outer fields: voxels of the padded box",
         [](const O& o) { return wholeText(double(o.fields.outer_voxels)); },
-        [](O& o, const std::string& x) { o.fields.outer_voxels = std::size_t(number(x)); }));
+        [](O& o, const std::string& x) { o.fields.outer_voxels = std::size_t(number(x)); }, d));
     t.push_back(numeric(
-        "padding", OptionKind::Real, 0.0, 4.0,
-        "outer fields: box margin, fraction of the largest extent" + helpDefault(d.fields.padding),
+        "padding", OptionKind::Real, 0.0, 4.0, "outer fields: box margin, fraction of the largest extent",
         [](const O& o) { return exactText(o.fields.padding); },
-        [](O& o, const std::string& x) { o.fields.padding = number(x); }));
+        [](O& o, const std::string& x) { o.fields.padding = number(x); }, d));
     // MethodOptions holds bytes (0: no limit); the option is in GB, 0 for 90 % of what is available.
+    // Its default is that 0 (a MethodOptions{}'s 0 bytes would read as 0 GB too).
     t.push_back(numeric(
-        "max_memory", OptionKind::Real, 0.0, 1e6,
-        "refuse fields estimated above this many GB (default: 90% of available; batch: shared by the -j pairs)",
+        "max_memory", OptionKind::Real, 0.0, 1e6, "refuse fields estimated above this many GB",
         [](const O& o) { return exactText(double(o.fields.max_memory) / 1e9); },
-        [](O& o, const std::string& x) { o.fields.max_memory = memoryLimit(number(x)); }, true));
+        [](O& o, const std::string& x) { o.fields.max_memory = memoryLimit(number(x)); }, d,
+        "90% of available; batch: shared by the -j pairs"));
     t.push_back(choice(
-        "distance", {"geodesic", "biharmonic"}, "geodesic (default) or biharmonic",
+        "distance", {{"geodesic", "fast marching on the surface"}, {"biharmonic", "from the Laplacian's eigenpairs"}},
         [](const O& o) { return std::string(distanceName(o.match.distance)); },
-        [](O& o, const std::string& x) { o.match.distance = x == "biharmonic" ? DistanceKind::Biharmonic : DistanceKind::Geodesic; }));
+        [](O& o, const std::string& x) { o.match.distance = x == "biharmonic" ? DistanceKind::Biharmonic : DistanceKind::Geodesic; },
+        d));
     t.push_back(numeric(
-        "samples", OptionKind::Whole, 3, 5000, "samples per surface (default: 80 up to 12.5K vertices, 280 from 20K)",
+        "samples", OptionKind::Whole, 3, 5000, "samples per surface",
         [](const O& o) { return wholeText(o.match.samples); },
-        [](O& o, const std::string& x) { o.match.samples = int(number(x)); }, true));
+        [](O& o, const std::string& x) { o.match.samples = int(number(x)); }, d, "80 up to 12.5K vertices, 280 from 20K"));
     t.push_back(numeric(
-        "eigenpairs", OptionKind::Whole, 1, 1000, "biharmonic: eigenpairs used" + helpDefault(d.match.eigenpairs),
+        "eigenpairs", OptionKind::Whole, 1, 1000, "biharmonic: eigenpairs used",
         [](const O& o) { return wholeText(o.match.eigenpairs); },
-        [](O& o, const std::string& x) { o.match.eigenpairs = int(number(x)); }));
+        [](O& o, const std::string& x) { o.match.eigenpairs = int(number(x)); }, d));
     t.push_back(choice(
-        "refine", {"shells", "none"},
-        "shells (default): refine the method's map on the input meshes by smooth shells; none: the paper's map as "
-        "published",
+        "refine",
+        {{"shells", "refine the method's map on the input meshes by smooth shells"}, {"none", "the paper's map as published"}},
         [](const O& o) { return std::string(refineMethodName(o.refine.method)); },
-        [](O& o, const std::string& x) { o.refine.method = parseRefineMethod(x); }));
+        [](O& o, const std::string& x) { o.refine.method = parseRefineMethod(x); }, d));
     t.push_back(numeric(
         "vertices_per_sample", OptionKind::Whole, 0, 100000,
-        "meshes over 2.5x this many vertices per sample are matched decimated to it (0: never)" +
-            helpDefault(d.match.vertices_per_sample),
+        "meshes over 2.5x this many vertices per sample are matched decimated to it (0: never)",
         [](const O& o) { return wholeText(o.match.vertices_per_sample); },
-        [](O& o, const std::string& x) { o.match.vertices_per_sample = int(number(x)); }));
+        [](O& o, const std::string& x) { o.match.vertices_per_sample = int(number(x)); }, d));
     return t;
 }
 
@@ -126,7 +138,6 @@ std::string MethodOptionSpec::flag() const {
     return f;
 }
 
-std::string MethodOptionSpec::defaultText() const { return get(MethodOptions{}); }
 
 std::string MethodOptionSpec::check(std::string& text) const {
     if (kind == OptionKind::Choice) {
@@ -175,9 +186,11 @@ std::string MethodOptionSpec::typeText() const {
 }
 
 const std::vector<MethodOptionSpec>& methodOptionTable() {
-    static const std::vector<MethodOptionSpec> table = makeTable();
+    static const std::vector<MethodOptionSpec> table = makeTable(MethodOptions{});
     return table;
 }
+
+std::vector<MethodOptionSpec> methodOptionTable(const MethodOptions& defaults) { return makeTable(defaults); }
 
 const MethodOptionSpec& methodOption(const std::string& name) {
     for (const MethodOptionSpec& s : methodOptionTable())
@@ -192,16 +205,17 @@ void setMethodOption(MethodOptions& options, const std::string& name, std::strin
     spec.set(options, text);
 }
 
-MethodOptions methodOptionsFromText(const std::map<std::string, std::string>& given) {
+MethodOptions methodOptionsFromText(const std::map<std::string, std::string>& given,
+                                    const std::vector<MethodOptionSpec>& table) {
     for (const auto& [name, text] : given) {
         bool known = false;
-        for (const MethodOptionSpec& s : methodOptionTable()) known = known || s.name == name;
+        for (const MethodOptionSpec& s : table) known = known || s.name == name;
         if (!known) throw InputError("no method option called " + name);
     }
     MethodOptions o;
-    for (const MethodOptionSpec& s : methodOptionTable()) {
+    for (const MethodOptionSpec& s : table) {
         const auto it = given.find(s.name);
-        setMethodOption(o, s.name, it != given.end() ? it->second : s.defaultText());
+        setMethodOption(o, s.name, it != given.end() ? it->second : s.default_text);
     }
     return o;
 }
