@@ -385,9 +385,14 @@ auto fieldPy(const Doubles& V, const Ints& F, const std::string& side, long long
     requireRange("voxels", double(voxels), 1000, 2e9);
     requireRange("padding", padding, 0.0, 4.0);
     if (!(tolerance > 0.0 && tolerance < 1.0)) throw InputError("tolerance: must be between 0 and 1");
-    if (solver != "multigrid" && solver != "jacobi") throw InputError("solver: " + solver + " is not multigrid or jacobi");
     if (voxelSize < 0.0) throw InputError("voxel_size: must not be negative");
     const Side s = parseSide(side);
+    Solver sv = Solver::Multigrid;
+    try {
+        sv = parseSolver(solver);
+    } catch (const InputError& e) {
+        throw InputError(std::string("solver: ") + e.what());
+    }
     Callback report(progress);
     auto out = std::make_shared<PyField>();
     runLong(report, [&](const std::atomic<bool>* cancel) {
@@ -401,7 +406,7 @@ auto fieldPy(const Doubles& V, const Ints& F, const std::string& side, long long
         fo.side = s;
         fo.padding = padding;
         fo.tolerance = tolerance;
-        fo.solver = solver == "jacobi" ? Solver::Jacobi : Solver::Multigrid;
+        fo.solver = sv;
         fo.max_memory = vo.max_memory;
         fo.on_iteration = [&](int it, double residual) {
             throwIfCancelled(cancel);

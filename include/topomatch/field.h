@@ -25,6 +25,11 @@ namespace topomatch {
 /// Preconditioner of the conjugate-gradient solve.
 enum class Solver { Multigrid, Jacobi };
 
+/// "multigrid" or "jacobi".
+const char* solverName(Solver solver);
+/// The solver called `name`: InputError "NAME: expected multigrid or jacobi" for another.
+Solver parseSolver(const std::string& name);
+
 struct FieldOptions {
     Side side = Side::Inner;
     double padding = defaults::padding;     ///< outer side: box margin as a fraction of the largest extent

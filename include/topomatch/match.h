@@ -35,6 +35,8 @@ enum class DistanceKind { Geodesic, Biharmonic };
 
 /// "geodesic" or "biharmonic".
 const char* distanceName(DistanceKind kind);
+/// The distance called `name`: InputError "NAME: expected geodesic or biharmonic" for another.
+DistanceKind parseDistance(const std::string& name);
 
 struct MatchOptions {
     int samples = 0;                 ///< 0: the paper's count for the larger mesh

@@ -31,7 +31,7 @@ enum class Side { Inner, Outer };
 
 /// "inner" or "outer".
 const char* sideName(Side side);
-/// "inner"/"outer" → Side; throws InputError (io.h) otherwise.
+/// "inner"/"outer" → Side; throws InputError (errors.h) "NAME: expected inner or outer" otherwise.
 Side parseSide(const std::string& name);
 
 struct Topology {

@@ -109,7 +109,7 @@ struct MethodOptions {
     /// User landmarks (source vertex, target vertex): the refinement's anchors, held by each of its starts.
     std::vector<std::pair<int, int>> landmarks;
     std::function<void(const std::string&)> on_stage; ///< stage names as they begin
-    /// Set from another thread (a signal handler, a GUI): the call throws Cancelled (io.h) at
+    /// Set from another thread (a signal handler, a GUI): the call throws Cancelled (errors.h) at
     /// its next stage, field-solver iteration or refinement shell. nullptr: never.
     const std::atomic<bool>* cancel = nullptr;
 };

@@ -126,7 +126,7 @@ struct RefineOptions {
     /// hold to the end (0) as well as fade like the seed's (1). Empty: once, with anchor_fade.
     std::vector<double> reverse_fades{1.0, 0.0};
     std::vector<std::string> only_starts; ///< try only the starts of these names (experiments); empty: all
-    const std::atomic<bool>* cancel = nullptr; ///< set: throw Cancelled at the next shell (io.h)
+    const std::atomic<bool>* cancel = nullptr; ///< set: throw Cancelled at the next shell (errors.h)
 };
 
 /// One start of the alignment, its energy at the hypothesis shell, and whether it went on.

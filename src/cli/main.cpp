@@ -97,6 +97,21 @@ MethodOptions methodOptions(const MatchArgs& a) {
 /// A whole number in [lo, hi], written as an integer or in exponent form ("1e9", "5e5"), checked
 /// as the method's options are (options.h); the text is replaced by its integer so that the
 /// variable reads it exactly.
+/// A check by the library's own parser (parseSide, parseSolver): its message, "VALUE: expected
+/// A or B", after the option's name, as the method options' checks give theirs.
+CLI::Validator parsedBy(void (*parse)(const std::string&), const std::string& names) {
+    return CLI::Validator(
+        [parse](std::string& text) {
+            try {
+                parse(text);
+                return std::string();
+            } catch (const InputError& e) {
+                return std::string(e.what());
+            }
+        },
+        names);
+}
+
 CLI::Validator wholeNumber(long long lo, long long hi) {
     return CLI::Validator([lo, hi](std::string& text) { return checkNumberText(text, true, double(lo), double(hi)); },
                           "INT in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
@@ -555,7 +570,7 @@ int runField(const FieldArgs& a, const Common& c) {
     fo.side = side;
     fo.padding = a.padding;
     fo.tolerance = a.tolerance;
-    fo.solver = a.solver == "jacobi" ? Solver::Jacobi : Solver::Multigrid;
+    fo.solver = parseSolver(a.solver);
     fo.max_memory = maxMemory;
     fo.on_iteration = [&](int it, double r) {
         char buf[64];
@@ -770,7 +785,7 @@ int main(int argc, char** argv) {
     field->add_option("MESH", fa.mesh, "input mesh (OFF, OBJ, PLY, STL)")->required();
     field->add_option("-o,--output", fa.output, "output FIELD.vdb")->required();
     field->add_option("--side", fa.side, "inner (deflation) or outer (inflation)")
-        ->check(CLI::IsMember({"inner", "outer"}));
+        ->check(parsedBy([](const std::string& x) { parseSide(x); }, "{inner,outer}"));
     auto* vox = field->add_option("--voxels", fa.voxels, "target number of interior voxels" + helpDefault(double(defaults::voxels)))
                     ->transform(wholeNumber(1000LL, 2000000000LL));
     field->add_option("--voxel-size", fa.voxelSize, "voxel size in mesh units (instead of --voxels)")
@@ -783,7 +798,7 @@ int main(int argc, char** argv) {
     field->add_option("--max-memory", fa.maxMemoryGB, "refuse jobs estimated above this many GB (default: 90% of available)")
         ->check(CLI::PositiveNumber);
     field->add_option("--solver", fa.solver, "CG preconditioner: multigrid (default) or jacobi")
-        ->check(CLI::IsMember({"multigrid", "jacobi"}));
+        ->check(parsedBy([](const std::string& x) { parseSolver(x); }, "{multigrid,jacobi}"));
     addCommon(field, common);
 
     LevelsArgs la;

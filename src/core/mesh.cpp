@@ -16,7 +16,7 @@ const char* sideName(Side side) { return side == Side::Inner ? "inner" : "outer"
 Side parseSide(const std::string& name) {
     if (name == "inner") return Side::Inner;
     if (name == "outer") return Side::Outer;
-    throw InputError("unknown side '" + name + "' (expected inner or outer)");
+    throw InputError(name + ": expected inner or outer");
 }
 
 namespace {

@@ -106,7 +106,7 @@ std::vector<MethodOptionSpec> makeTable(const MethodOptions& d) {
     t.push_back(choice(
         "distance", {{"geodesic", "fast marching on the surface"}, {"biharmonic", "from the Laplacian's eigenpairs"}},
         [](const O& o) { return std::string(distanceName(o.match.distance)); },
-        [](O& o, const std::string& x) { o.match.distance = x == "biharmonic" ? DistanceKind::Biharmonic : DistanceKind::Geodesic; },
+        [](O& o, const std::string& x) { o.match.distance = parseDistance(x); },
         d));
     t.push_back(numeric(
         "samples", OptionKind::Whole, 3, 5000, "samples per surface",

@@ -4,6 +4,7 @@
 #include "topomatch/assignment.h"
 #include "topomatch/biharmonic.h"
 #include "topomatch/decimate.h"
+#include "topomatch/errors.h"
 #include "topomatch/geodesic.h"
 #include "topomatch/sampling.h"
 #include "topomatch/transfer.h"
@@ -555,6 +556,12 @@ Match matchConnected(const Mesh& source, const Mesh& target, const MatchOptions&
 } // namespace
 
 const char* distanceName(DistanceKind kind) { return kind == DistanceKind::Geodesic ? "geodesic" : "biharmonic"; }
+
+DistanceKind parseDistance(const std::string& name) {
+    if (name == "geodesic") return DistanceKind::Geodesic;
+    if (name == "biharmonic") return DistanceKind::Biharmonic;
+    throw InputError(name + ": expected geodesic or biharmonic");
+}
 
 Match matchMeshes(const Mesh& source, const Mesh& target, const MatchOptions& options) {
     check(source, "source");

@@ -834,6 +834,14 @@ PreconditionerCheck checkPreconditioner(const Voxelization& vox, const FieldOpti
     return c;
 }
 
+const char* solverName(Solver solver) { return solver == Solver::Jacobi ? "jacobi" : "multigrid"; }
+
+Solver parseSolver(const std::string& name) {
+    if (name == "multigrid") return Solver::Multigrid;
+    if (name == "jacobi") return Solver::Jacobi;
+    throw InputError(name + ": expected multigrid or jacobi");
+}
+
 Field solveField(const Voxelization& vox, const FieldOptions& opt) {
     openvdb::CoordBBox box; // outer side: the Neumann box
     const Domain dom = sideDomain(vox, opt, box);
