@@ -94,9 +94,6 @@ MethodOptions methodOptions(const MatchArgs& a) {
     return methodOptionsFromText(given);
 }
 
-/// A whole number in [lo, hi], written as an integer or in exponent form ("1e9", "5e5"), checked
-/// as the method's options are (options.h); the text is replaced by its integer so that the
-/// variable reads it exactly.
 /// A check by the library's own parser (parseSide, parseSolver): its message, "VALUE: expected
 /// A or B", after the option's name, as the method options' checks give theirs.
 CLI::Validator parsedBy(void (*parse)(const std::string&), const std::string& names) {
@@ -112,6 +109,9 @@ CLI::Validator parsedBy(void (*parse)(const std::string&), const std::string& na
         names);
 }
 
+/// A whole number in [lo, hi], written as an integer or in exponent form ("1e9", "5e5"), checked
+/// as the method's options are (options.h); the text is replaced by its integer so that the
+/// variable reads it exactly.
 CLI::Validator wholeNumber(long long lo, long long hi) {
     return CLI::Validator([lo, hi](std::string& text) { return checkNumberText(text, true, double(lo), double(hi)); },
                           "INT in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
@@ -171,6 +171,7 @@ void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
 }
 
 int runMatch(const MatchArgs& a, const Common& c) {
+    MethodOptions o = methodOptions(a); // read once: the landmarks' rule is checked before any work
     // --landmarks A,B: two files of vertex indices, line k of each a pair.
     std::string landmarksA, landmarksB;
     if (!a.landmarks.empty()) {
@@ -180,7 +181,7 @@ int runMatch(const MatchArgs& a, const Common& c) {
             throw InputError("--landmarks " + a.landmarks + ": expected two files, SOURCE.txt,TARGET.txt");
         landmarksA = a.landmarks.substr(0, comma);
         landmarksB = a.landmarks.substr(comma + 1);
-        requireRefinementForLandmarks(methodOptions(a)); // before any work
+        requireRefinementForLandmarks(o);
         requireInputFile(landmarksA, "landmark file");
         requireInputFile(landmarksB, "landmark file");
     }
@@ -212,7 +213,6 @@ int runMatch(const MatchArgs& a, const Common& c) {
     makeOutputDirectory(a.outDir);
     makeOutputDirectory(a.cache);
 
-    MethodOptions o = methodOptions(a);
     if (!landmarksA.empty())
         o.landmarks = readLandmarks(landmarksA, source.vertices.size(), landmarksB, target.vertices.size());
     bool first = true;
