@@ -10,10 +10,12 @@
 // TBB arena, all sharing one SweepCache so that each shape's fields are solved once (and kept
 // in `cache_dir` for later runs). For each pair it writes, into `out_dir`,
 //     NAME.txt, NAME.sparse.txt   the dense and sparse maps (design §8),
+//     NAME.rival.txt              the rival's map when the refinement's choice is uncertain (method.h),
 //     NAME.json                   the pair's record, written last: the pair is done,
 // and, with `pictures`, NAME/ with the files of pictures.h. A pair whose record exists with
-// the same inputs (file digests) and options is not run again but read back (resumed): an
-// interrupted batch continues where it stopped. At the end it writes summary.tsv and
+// the same inputs (file digests) and options is not run again but read back (resumed; pairs
+// recorded as errors, or whose maps are gone, are run again): an interrupted batch continues
+// where it stopped. At the end it writes summary.tsv and
 // summary.json (every pair, the field counts, the totals). Pairs that fail are recorded with
 // their error and the others go on. Deterministic: each pair's result does not depend on the
 // others or on the thread count.
@@ -23,7 +25,7 @@
 // the shared `out_dir` and summary.shard-I-of-N.tsv/.json, and shares the field cache folder
 // (fields are claimed with lock files, written by rename: method.h, io.h produceOnce). Then
 // mergeBatch() reads every pair's record and writes summary.tsv/.json, listing pairs that are
-// missing; shardFromEnvironment() finds I and N in the array task's environment.
+// missing; findShard() finds I and N from --shard I/N or the array task's environment.
 //
 //   auto pairs = topomatch::readPairs("pairs.tsv");
 //   topomatch::BatchOptions o; o.out_dir = "out"; o.cache_dir = "out/cache"; o.jobs = 2;
@@ -48,7 +50,7 @@ std::vector<BatchPair> readPairs(const std::string& path);
 
 struct PairRecord {
     std::string name, source, target, truth;
-    std::string status;       ///< "ok", "no comparable levels" or "error"
+    std::string status;       ///< "ok", "no comparable levels", "error" or (mergeBatch) "missing"
     std::string message;      ///< the error, for status "error"
     bool resumed = false;     ///< read back from an earlier run's record
     std::string side, side_reason;
@@ -82,7 +84,7 @@ struct BatchOptions {
     std::string pairs_file;       ///< the list the pairs came from, if any: no output may replace it
     std::vector<std::string> extra_outputs; ///< the caller's own outputs (a report), checked with the batch's
     std::string cache_dir;        ///< "" : fields kept in memory for this run only
-    int jobs = 1;                 ///< pairs at once; each gets method.max_memory / jobs
+    int jobs = 1;                 ///< pairs at once; each gets method.fields.max_memory / jobs
     bool pictures = false;        ///< NAME/ with the files of writePictures()
     std::size_t eval_vertices = 0; ///< score at most this many vertices per pair (0: all; evaluate.h)
     std::size_t shard_index = 0;  ///< run only the pairs of part shard_index of shard_count

@@ -2,7 +2,7 @@
 // Python module, in one place: each option struct below takes its default from here, the
 // command line shows these in its help, and the Python module reads them from the library.
 //
-//   topomatch::MethodOptions o;                 // o.fields.voxels == defaults::voxels
+//   topomatch::MethodOptions o;                 // (method.h) o.fields.voxels == defaults::voxels
 #pragma once
 
 #include <cstddef>

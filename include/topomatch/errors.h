@@ -5,7 +5,7 @@
 // memory than allowed. Cancelled: a long call stopped because its caller set the `cancel` flag of
 // its options; throwIfCancelled(flag) is the check the stages make.
 //
-//   try { topomatch::matchShapes(a, b); } catch (const topomatch::InputError& e) { ... }
+//   try { topomatch::matchShapes(a, b); } catch (const topomatch::InputError& e) { ... } // method.h
 #pragma once
 
 #include <atomic>

@@ -41,15 +41,15 @@ struct GroundTruth {
     bool hasSymmetric() const { return !symmetric.empty(); }
 };
 
+/// The files (or, for topkids:DIR, the folder) a ground-truth spec reads: none for identity.
+std::vector<std::string> groundTruthFiles(const std::string& spec);
+
 /// Parses `identity`, `vts:A,B[,PAIRS]` or `topkids:DIR` for the given meshes (paths for
 /// TOPKIDS' kidNN names; vertex counts to check indices). A .vts line is a 1-based vertex
 /// index, or an index and the vertex's x y z (SHREC'07 Watertight landmarks; the meshes are
 /// then needed, and the coordinates decide whether the index is 0- or 1-based). The mirrored
 /// ground truth comes from B.sym.vts beside B, or from PAIRS, a file of mirrored landmark
 /// pairs (0-based line numbers, as Watertight's 1.sym.info). Throws InputError naming the file.
-/// The files (or, for topkids:DIR, the folder) a ground-truth spec reads: none for identity.
-std::vector<std::string> groundTruthFiles(const std::string& spec);
-
 GroundTruth parseGroundTruth(const std::string& spec, const std::string& sourcePath, const std::string& targetPath,
                              std::size_t sourceVertices, std::size_t targetVertices, const Mesh* sourceMesh = nullptr,
                              const Mesh* targetMesh = nullptr);

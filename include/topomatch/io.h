@@ -1,7 +1,7 @@
 // topomatch/io.h — reading and writing meshes, and the atomic-write rule every output follows.
 //
-// readMesh() reads OFF, OBJ and PLY (ASCII and binary, by readers of our own, in double
-// precision) and STL (through OpenMesh) into a Mesh, keeping vertex order and every face
+// readMesh() reads OFF and OBJ (text) and PLY (ASCII and binary), by readers of our own in
+// double precision, and STL (through OpenMesh) into a Mesh, keeping vertex order and every face
 // (non-manifold ones too); polygons are fanned into triangles. It checks what it read (faces
 // present, indices in range, finite coordinates) and throws InputError("FILE: problem")
 // otherwise. writeMesh() picks the format from the extension (.obj, .ply = binary
@@ -79,7 +79,7 @@ void writeAtomically(const std::string& path, const std::function<void(const std
 /// work. `have()` says whether the product is there (complete: products are written with
 /// writeAtomically, so they appear whole). The claimer re-checks `have()`, runs `produce()` and
 /// removes the lock (also on SIGINT/SIGTERM); while it works a thread refreshes the lock's time
-/// every few seconds. The others poll until `have()` is true, or the lock is gone (the claimer
+/// every stale_seconds / 8 (at most 10 s). The others poll until `have()` is true, or the lock is gone (the claimer
 /// failed: they try to claim it themselves), or the lock is stale: its holder is a dead process
 /// of this host, or its time has not moved for `stale_seconds` (a killed or cut-off node). The
 /// lock only saves work: if two processes ever produce at once they write identical products

@@ -6,7 +6,7 @@
 // non-manifold edges, components, Euler characteristic and genus; largestComponent() keeps the
 // connected component with most faces.
 //
-//   topomatch::Mesh m = topomatch::readMesh("bunny.off");
+//   topomatch::Mesh m = topomatch::readMesh("bunny.off"); // io.h
 //   topomatch::Topology t = topomatch::analyzeTopology(m);
 //   if (t.closed_manifold) std::cout << "genus " << t.genus << "\n";
 #pragma once

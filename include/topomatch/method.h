@@ -10,14 +10,16 @@
 // User landmarks, when given, seed the refinement in place of the method's anchors.
 //
 // Side: SideMode::Auto applies select.h's chooseSide() rule (inner sweeps first; the outer
-// ones only when the genera at t = 0 differ); Inner/Outer force a side; None matches the
+// fields only where the outer surfaces' genera at t = 0 differ with the higher above 0,
+// outerSideMayWin(), or when deflation finds no comparable levels); Inner/Outer force a side; None matches the
 // input meshes directly (the baselines). Shapes whose surfaces have equal genus at t = 0 are
 // matched as they are. When no comparable levels exist the result has found = false.
 // LevelChoice::Consensus (an option; First is design §3) matches several levels of the
 // selected genus and keeps the first unless its map is outvoted by the others'.
 //
 // Fields and their level tables are cached by mesh content and options in a SweepCache
-// (in memory, and as FIELD.vdb + .levels files in a directory when one is given), so that a
+// (in memory, and as KEY.vdb + KEY.levels files in a directory when one is given, KEY =
+// sweepKey()), so that a
 // batch computes each shape's field once. Deterministic for any thread count.
 //
 //   topomatch::SweepCache cache("cache/");
@@ -49,8 +51,10 @@ enum class SideMode { Auto, Inner, Outer, None };
 /// Which of the comparable levels is matched. First: design §3, the smallest t of the
 /// smallest common genus. Consensus: the EM runs on several levels of that genus (the first
 /// and every `consensus_spacing` deeper, up to `consensus_levels` of them), each sample map is
-/// carried to the input meshes, and the level whose map agrees best with the others wins: a
-/// level where the EM took a near-isometric flip is outvoted by those where it did not.
+/// carried to the input meshes; the first level stands unless its map is the odd one out
+/// (consensusLevel(), select.h), and then the level whose map agrees best with the others takes
+/// its place: a level where the EM took a near-isometric flip is outvoted by those where it did
+/// not. Same level policy only.
 enum class LevelChoice { First, Consensus };
 
 /// Bad input traced to one of the two meshes (0: the source, 1: the target), so that callers

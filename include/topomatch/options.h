@@ -9,7 +9,7 @@
 // the same message from every door: "--NAME: VALUE: problem".
 //
 //   topomatch::MethodOptions o = topomatch::methodOptionsFromText({{"side", "inner"}, {"voxels", "2e5"}});
-//   topomatch::setMethodOption(o, "padding", "0.25");   // InputError "--padding: 9: outside 0 to 4"
+//   topomatch::setMethodOption(o, "padding", "9");      // InputError "--padding: 9: outside 0 to 4"
 //   topomatch::validateMethodOptions(o);                // the ranges, and the rules between options
 //   for (const auto& spec : topomatch::methodOptionTable()) std::puts(spec.name.c_str());
 #pragma once

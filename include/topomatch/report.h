@@ -1,12 +1,14 @@
-// Reports: what the pipeline answers, as JSON objects (nlohmann::ordered_json, keys in a fixed
-// order) for the command line's --json, batch's records and the Python module alike. One
-// function a result kind: meshReport, fieldReport, levelsReport, matchReport, methodReport,
+// topomatch/report.h — what the pipeline answers, as JSON objects (nlohmann::ordered_json,
+// keys in a fixed order): the command line's --json and the Python module's reports are these
+// objects, and batch's pair records (batch.h) are written with the same Json type. One function a
+// result kind: meshReport, fieldReport, levelsReport, matchReport, methodReport,
 // evaluationReport, stageSeconds, optionsReport. The one-line texts of a method result (map
 // headers, the rival's note) are describeResult(), describeRefinement() and rivalMapNote() in
 // method.h, next to the maps they head.
 //
 //   topomatch::Json j = topomatch::methodReport(result, "geodesic");
 //   j["options"] = topomatch::optionsReport(options);
+//   j["options_text"] = topomatch::optionsText(options);
 //   std::cout << j.dump(2);
 #pragma once
 
@@ -42,7 +44,7 @@ Json evaluationReport(const Evaluation& evaluation, bool symmetricGroundTruth);
 Json levelsReport(const LevelSweep& sweep);
 Json stageSeconds(const Progress& progress);
 /// The method's options as an object, name → value (numbers as numbers, the rest as text),
-/// from optionsText(), which the report keeps beside it as "options_text" (the canonical form
+/// from optionsText(); callers put that text beside it as "options_text" (the canonical form
 /// batch records fingerprint).
 Json optionsReport(const MethodOptions& options);
 

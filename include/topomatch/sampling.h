@@ -5,8 +5,8 @@
 // not depend on the vertex order or on a rigid motion of the mesh), then each next one is
 // the vertex farthest from those chosen (ties to the lowest index), with fast-marching
 // distances updated only where the new sample is closer. The sampling radius r is the
-// distance of the last pick from the ones before it: every vertex lies within r of a sample
-// and the samples are at least r apart (geodesically). defaultSampleCount() follows the paper:
+// largest distance of any vertex to its nearest sample once the N are placed: every vertex
+// lies within r of a sample and the samples are at least r apart (geodesically). defaultSampleCount() follows the paper:
 // 80 samples for meshes up to 12.5K vertices, 280 from 20K, linear in between.
 //
 //   topomatch::Samples s = topomatch::farthestPointSamples(mesh, 80);

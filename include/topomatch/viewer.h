@@ -108,14 +108,14 @@ struct ReportOptions {
     std::string three_js;                 ///< as ViewerOptions::three_js
 };
 
+/// The files writeBatchReport() may write: OUT_DIR/index.html and a page per pair.
+std::vector<std::string> reportFiles(const std::vector<BatchPair>& pairs, const std::string& outDir);
+
 /// OUT_DIR/index.html and a page OUT_DIR/view/NAME.html for every pair with a map, from the
 /// records and the maps a batch wrote there (runBatch() or mergeBatch()); each pair with a
 /// truth is scored again per vertex for its page (at most batch.eval_vertices vertices, as
 /// the batch). Meshes and truth are the list's (`pairs`); a pair whose files no longer fit its
 /// map gets a row without a page, saying why. Returns the number of pair pages written.
-/// The files writeBatchReport() may write: OUT_DIR/index.html and a page per pair.
-std::vector<std::string> reportFiles(const std::vector<BatchPair>& pairs, const std::string& outDir);
-
 std::size_t writeBatchReport(const std::vector<BatchPair>& pairs, const BatchSummary& summary, const BatchOptions& batch,
                              const ReportOptions& options = {});
 

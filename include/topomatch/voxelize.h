@@ -64,8 +64,8 @@ struct Voxelization {
 /// given voxel size, or with extent / 128.
 double gridUnit(double voxelSize);
 
-/// Voxel size giving about `target` interior voxels for this mesh (throws InputError when the
-/// mesh encloses no volume).
+/// Voxel size giving about `target` interior voxels for this mesh; 0 when its faces enclose no
+/// volume (InputError for a target of 0).
 double voxelSizeForTarget(const Mesh& mesh, std::size_t target);
 
 /// Mesh → narrow-band level set, interior mask and maximal radius. Throws InputError for

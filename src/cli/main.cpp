@@ -170,7 +170,7 @@ void addMethodOptions(CLI::App* cmd, MatchArgs& m) {
     }
 }
 
-int runMatch(const MatchArgs& a, const Common& c) {
+int matchCommand(const MatchArgs& a, const Common& c) {
     MethodOptions o = methodOptions(a); // read once: the landmarks' rule is checked before any work
     // --landmarks A,B: two files of vertex indices, line k of each a pair.
     std::string landmarksA, landmarksB;
@@ -314,7 +314,7 @@ void writeReport(const std::vector<BatchPair>& pairs, const BatchSummary& s, con
               " pairs, a page for each in " + (fs::path(o.out_dir) / "view").string());
 }
 
-int runBatch(const BatchArgs& a, const Common& c) {
+int batchCommand(const BatchArgs& a, const Common& c) {
     if (fs::exists(a.method.outDir) && !fs::is_directory(a.method.outDir))
         throw InputError(a.method.outDir + ": is a file, not a folder");
     const std::vector<BatchPair> pairs = readPairs(a.pairs);
@@ -448,7 +448,7 @@ Json mapReport(const char* command, const std::string& source, const std::string
     return j;
 }
 
-int runEval(const EvalArgs& a, const Common& c) {
+int evalCommand(const EvalArgs& a, const Common& c) {
     std::vector<std::string> inputs = {a.source, a.target, a.map, sparseMapPath(a.map)};
     for (const std::string& f : groundTruthFiles(a.gt)) inputs.push_back(f);
     checkOutputs({c.json}, inputs);
@@ -493,7 +493,7 @@ int runEval(const EvalArgs& a, const Common& c) {
     return 0;
 }
 
-int runView(const ViewArgs& a, const Common& c) {
+int viewCommand(const ViewArgs& a, const Common& c) {
     if (fs::path(a.output).extension() != ".html") throw InputError(a.output + ": the page must end in .html");
     std::vector<std::string> inputs = {a.source, a.target};
     for (const std::string& f : viewerMapFiles(a.map)) inputs.push_back(f);
@@ -534,7 +534,7 @@ int runView(const ViewArgs& a, const Common& c) {
     return 0;
 }
 
-int runField(const FieldArgs& a, const Common& c) {
+int fieldCommand(const FieldArgs& a, const Common& c) {
     if (fs::path(a.output).extension() != ".vdb")
         throw InputError(a.output + ": the field file must end in .vdb");
     const std::string sidecar = fieldLevelsPath(a.output);
@@ -612,7 +612,7 @@ int runField(const FieldArgs& a, const Common& c) {
     return 0;
 }
 
-int runLevels(const LevelsArgs& a, const Common& c) {
+int levelsCommand(const LevelsArgs& a, const Common& c) {
     // Level files are named with three decimals of t: finer steps would give two the same name.
     if (!(a.step >= 0.001 && a.step <= 1.0)) throw InputError("--step must be between 0.001 and 1");
     if (a.format != "ply" && a.format != "obj" && a.format != "off")
@@ -900,12 +900,12 @@ int main(int argc, char** argv) {
         threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                         std::size_t(common.threads));
     try {
-        if (*field) return runField(fa, common);
-        if (*levels) return runLevels(la, common);
-        if (*match) return runMatch(ma, common);
-        if (*eval) return runEval(ea, common);
-        if (*view) return runView(va, common);
-        if (*batch) return runBatch(ba, common);
+        if (*field) return fieldCommand(fa, common);
+        if (*levels) return levelsCommand(la, common);
+        if (*match) return matchCommand(ma, common);
+        if (*eval) return evalCommand(ea, common);
+        if (*view) return viewCommand(va, common);
+        if (*batch) return batchCommand(ba, common);
     } catch (const InputError& e) {
         std::fprintf(stderr, "topomatch: %s\n", e.what());
         return 2;
