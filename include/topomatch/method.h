@@ -240,6 +240,16 @@ std::string sparseMapPath(const std::string& mapPath);
 /// uncertain (Refinement::rival_dense).
 std::string rivalMapPath(const std::string& mapPath);
 
+/// One line describing the result (side, levels, genus, samples, D_iso), for map headers.
+std::string describeResult(const MethodResult& r);
+
+/// "refined by smooth shells from the start 'S' (deformation[, then the target aligned to the
+/// source])", or empty when the result was not refined (describeResult() ends with it).
+std::string describeRefinement(const MethodResult& r);
+
+/// "rival map (the global choice is uncertain): the start 'S', x % behind the winner 'W'": the
+/// line that heads MAP.rival.txt's comments and names the rival in a page (viewer.h).
+std::string rivalMapNote(const MethodResult& r);
 
 /// Writes the dense map to `mapPath` and the sparse one to sparseMapPath(mapPath) (design §8),
 /// each atomically, under the given `#` comment lines; and the rival's map to

@@ -2,9 +2,9 @@
 // keys in a fixed order): the command line's --json and the Python module's reports are these
 // objects, and batch's pair records (batch.h) are written with the same Json type. One function a
 // result kind: meshReport, fieldReport, levelsReport, matchReport, methodReport,
-// evaluationReport, stageSeconds, optionsReport. The one-line texts of a method result, which
-// head its map files and name it in pages and summaries, are here too: describeResult(),
-// describeRefinement() and rivalMapNote().
+// evaluationReport, stageSeconds, optionsReport. The one-line texts of a method result (map
+// headers, the rival's note) are describeResult(), describeRefinement() and rivalMapNote() in
+// method.h, next to the maps they head.
 //
 //   topomatch::Json j = topomatch::methodReport(result, "geodesic");
 //   j["options"] = topomatch::optionsReport(options);
@@ -27,17 +27,6 @@ struct Field;        // field.h and voxelize.h (OpenVDB grids): only referred to
 struct Voxelization; // report need not include OpenVDB
 
 using Json = nlohmann::ordered_json;
-
-/// One line describing the result (side, levels, genus, samples, D_iso), for map headers.
-std::string describeResult(const MethodResult& r);
-
-/// "refined by smooth shells from the start 'S' (deformation[, then the target aligned to the
-/// source])", or empty when the result was not refined (describeResult() ends with it).
-std::string describeRefinement(const MethodResult& r);
-
-/// "rival map (the global choice is uncertain): the start 'S', x % behind the winner 'W'": the
-/// line that heads MAP.rival.txt's comments and names the rival in a page (viewer.h).
-std::string rivalMapNote(const MethodResult& r);
 
 /// Copies every field of `part` into `j` (a later field of the same name replaces the earlier).
 void appendFields(Json& j, const Json& part);

@@ -2,39 +2,11 @@
 #include "topomatch/field.h"
 
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <sstream>
 #include <string>
 
 namespace topomatch {
-
-std::string describeResult(const MethodResult& r) {
-    char line[240];
-    if (r.levels.genus >= 0)
-        std::snprintf(line, sizeof line, "side %s, levels t = %.2f / %.2f, genus %d, %zu samples, D_iso %.6f",
-                      r.side.c_str(), r.levels.source_t, r.levels.target_t, r.levels.genus, r.source_samples.size(),
-                      r.surface_match.d_iso);
-    else // --side none: no level was looked at
-        std::snprintf(line, sizeof line, "side none (the input meshes), %zu samples, D_iso %.6f", r.source_samples.size(),
-                      r.surface_match.d_iso);
-    std::string text = line;
-    if (r.refined) text += ", " + describeRefinement(r);
-    return text;
-}
-
-std::string describeRefinement(const MethodResult& r) {
-    if (!r.refined) return "";
-    return "refined by smooth shells from the start '" + winningStart(r.refinement) + "' (" + r.refinement.deformation +
-           (r.refinement.direction == "reverse" ? ", then the target aligned to the source)" : ")");
-}
-
-std::string rivalMapNote(const MethodResult& r) {
-    char line[200];
-    std::snprintf(line, sizeof line, "rival map (the global choice is uncertain): the start '%s', %.1f %% behind the winner '%s'",
-                  r.refinement.rival.c_str(), 100.0 * r.refinement.margin, winningStart(r.refinement).c_str());
-    return line;
-}
 
 void appendFields(Json& j, const Json& part) {
     for (auto it = part.begin(); it != part.end(); ++it) j[it.key()] = it.value();
