@@ -56,12 +56,13 @@ add_library(topomatch STATIC
   src/pipeline/method.cpp
   src/pipeline/options.cpp
   src/pipeline/batch.cpp
-  # files in and out: meshes, fields, maps, reports, pictures, pages
+  # files in and out: meshes, maps and landmarks, the atomic-write rule, coloured meshes
   src/io/io.cpp
   src/io/mapio.cpp
-  src/io/report.cpp
   src/io/pictures.cpp
-  src/io/viewer.cpp
+  # what a result is, for people and machines: JSON reports, the viewer's pages
+  src/report/report.cpp
+  src/report/viewer.cpp
   # what every stage shares: the mesh and its topology, progress
   src/core/mesh.cpp
   src/core/progress.cpp)

@@ -5,9 +5,9 @@
 #include "topomatch/evaluate.h"
 #include "topomatch/io.h"
 #include "topomatch/pictures.h"
-#include "topomatch/report.h"
 #include "topomatch/sampling.h"
 
+#include <nlohmann/json.hpp>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -27,6 +27,8 @@ namespace fs = std::filesystem;
 namespace topomatch {
 
 namespace {
+
+using Json = nlohmann::ordered_json; // the records' (report.h builds on method.h; the pipeline does not include it)
 
 std::string resolve(const fs::path& base, const std::string& p) {
     const fs::path q(p);
