@@ -378,6 +378,17 @@ auto matchPy(const Doubles& V1, const Ints& F1, const Doubles& V2, const Ints& F
     return out;
 }
 
+/// `parse(text)` (parseSide, parseSolver), its InputError "TEXT: expected A or B" named after
+/// the keyword: "side: up: expected inner or outer".
+template <class Parse>
+auto parsedArgument(const char* keyword, const std::string& text, Parse parse) {
+    try {
+        return parse(text);
+    } catch (const InputError& e) {
+        throw InputError(std::string(keyword) + ": " + e.what());
+    }
+}
+
 /// field(V, F, ...): one shape voxelized and its field solved.
 auto fieldPy(const Doubles& V, const Ints& F, const std::string& side, long long voxels, double voxelSize,
              double padding, double tolerance, const std::string& solver, double maxMemory, py::object progress) {
@@ -386,13 +397,8 @@ auto fieldPy(const Doubles& V, const Ints& F, const std::string& side, long long
     requireRange("padding", padding, 0.0, 4.0);
     if (!(tolerance > 0.0 && tolerance < 1.0)) throw InputError("tolerance: must be between 0 and 1");
     if (voxelSize < 0.0) throw InputError("voxel_size: must not be negative");
-    const Side s = parseSide(side);
-    Solver sv = Solver::Multigrid;
-    try {
-        sv = parseSolver(solver);
-    } catch (const InputError& e) {
-        throw InputError(std::string("solver: ") + e.what());
-    }
+    const Side s = parsedArgument("side", side, parseSide);
+    const Solver sv = parsedArgument("solver", solver, parseSolver);
     Callback report(progress);
     auto out = std::make_shared<PyField>();
     runLong(report, [&](const std::atomic<bool>* cancel) {
