@@ -8,6 +8,7 @@
 
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <string>
 
 using testutil::runCli;
@@ -47,7 +48,11 @@ TEST_CASE("the options start from the option structs' defaults and read back exa
         if (spec.name != "max_memory") CHECK(spec.get(o) == text);
     }
     CHECK(optionsText(fromTable) == optionsText(MethodOptions{}));
-    CHECK(fromTable.fields.max_memory == memoryLimit(0.0));
+    // 0 GB is 90 % of the memory free now, which other processes change between two reads:
+    // the two readings agree to within 2 % of it, not to the byte.
+    const double freeNow = double(memoryLimit(0.0));
+    CHECK(fromTable.fields.max_memory > 0);
+    CHECK(std::abs(double(fromTable.fields.max_memory) - freeNow) <= 0.02 * freeNow);
     CHECK(memoryLimit(2.5) == std::size_t(2.5e9));
     // Whole numbers in exponent form, and a double to the last bit.
     MethodOptions o = methodOptionsFromText({{"voxels", "2.5e5"}, {"padding", "0.30000000000000004"}});
