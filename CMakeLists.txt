@@ -56,6 +56,8 @@ add_library(topomatch STATIC
   src/pipeline/method.cpp
   src/pipeline/options.cpp
   src/pipeline/batch.cpp
+  src/pipeline/collection.cpp
+  src/pipeline/consistent_batch.cpp
   # files in and out: meshes, maps and landmarks, the atomic-write rule, coloured meshes
   src/io/io.cpp
   src/io/mapio.cpp

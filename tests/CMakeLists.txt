@@ -23,6 +23,7 @@ add_executable(topomatch_tests
   test_pictures.cpp
   test_viewer.cpp
   test_batch.cpp
+  test_collection.cpp
   test_options.cpp)
 target_link_libraries(topomatch_tests PRIVATE topomatch doctest::doctest nlohmann_json::nlohmann_json ZLIB::ZLIB)
 target_compile_options(topomatch_tests PRIVATE ${TM_WARNINGS})

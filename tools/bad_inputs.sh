@@ -42,6 +42,8 @@ printf '0\n5\n99999\n' > in/lbig.txt
 printf '0\nfive\n9\n' > in/lword.txt
 
 printf 'ring.off ball.off\nball.off ring.off\n' > in/pairs.tsv
+printf 'ring.off ball.off\nball.off ring2.off\n' > in/three.tsv
+printf 'ring.off ball.off\nball.off ring2.off\nring.off ball.off again\n' > in/twice.tsv
 printf '0 1\n1 999999\n' > in/far.txt
 
 failed=0
@@ -130,6 +132,10 @@ SLURM_ARRAY_TASK_ID=5 row 2 0 "batch: SLURM_ARRAY_TASK_ID above --shards" batch 
 JOB_COMPLETION_INDEX=1 row 2 0 "batch: JOB_COMPLETION_INDEX without --shards" batch in/pairs.tsv --out-dir out
 row 2 0 "batch: --merge with --shard" batch in/pairs.tsv --out-dir out --merge --shard 0/2
 row 2 0 "batch: --merge into a folder that does not exist" batch in/pairs.tsv --out-dir out/none --merge
+row 2 0 "batch: --consistent over fewer than 3 shapes" batch in/pairs.tsv --out-dir out --consistent
+row 2 0 "batch: --consistent with a pair listed twice" batch in/twice.tsv --out-dir out --consistent
+row 2 0 "batch: --stage without --consistent" batch in/pairs.tsv --out-dir out --stage graph
+row 2 0 "batch: --consistent --shard without --stage" batch in/three.tsv --out-dir out --consistent --shard 0/2
 row 2 0 "eval: map index out of range" eval --source "$data/torus.off" --target "$data/torus.off" --map in/idx.off --gt identity
 row 2 0 "eval: missing map" eval --source in/ball.off --target in/ring.off --map in/nosuch.txt --gt identity
 row 2 0 "eval: source and target swapped" eval --source in/ring2.off --target in/ring.off --map in/rings.txt --gt identity

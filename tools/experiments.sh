@@ -2,10 +2,11 @@
 # The paper's evaluation repeated on real data (issue 4): TOPKIDS dev ordered pairs with
 # topomatch at its defaults, the paper's method as published (--refine none), and the geodesic
 # and biharmonic baselines (each refined, as the defaults are), and the qualitative cases
-# (SHREC'07 Watertight women and teapots, the human with a shortcut) with pictures.
+# (SHREC'07 Watertight women and teapots, the human with a shortcut) with pictures; and the
+# same pairs made consistent over the collection of the 16 kids (batch --consistent).
 #   tools/experiments.sh DATA_DIR OUT_DIR [-j N]
 # DATA_DIR is ../shared/data (read, never copied). Results: OUT_DIR/{method,paper,geodesic,
-# biharmonic}/summary.{tsv,json}, OUT_DIR/cases/*, then tools/experiments_report.py writes
+# biharmonic,consistent}/summary.{tsv,json}, OUT_DIR/cases/*, then tools/experiments_report.py writes
 # the tables and the curve plot that EXPERIMENTS.md quotes. Resumable: rerun to continue.
 # TOPKIDS maps are scored on every k-th vertex, 1000 per pair (the full score of a bad map
 # costs ~17 s of fast marching; on the six dev pairs the two agree within 0.002).
@@ -43,6 +44,7 @@ run method
 run paper --refine none
 run geodesic --side none
 run biharmonic --side none --distance biharmonic
+run consistent --consistent
 
 # The qualitative cases of the paper.
 cases="$out/cases"

@@ -12,9 +12,11 @@ import json, os, sys
 METHODS = [("method", "topomatch, defaults (--side auto, refined)"),
            ("paper", "paper's method (--refine none)"),
            ("geodesic", "geodesic baseline, refined (--side none)"),
-           ("biharmonic", "biharmonic baseline, refined (--side none --distance biharmonic)")]
+           ("biharmonic", "biharmonic baseline, refined (--side none --distance biharmonic)"),
+           ("consistent", "topomatch batch --consistent (the collection, through its hub)")]
 DEV = ["kid01-kid05", "kid02-kid09", "kid03-kid12", "kid06-kid14", "kid07-kid15", "kid10-kid13"]
-COLORS = {"method": "#c0392b", "paper": "#e67e22", "geodesic": "#2471a3", "biharmonic": "#229954"}
+COLORS = {"method": "#c0392b", "paper": "#e67e22", "geodesic": "#2471a3", "biharmonic": "#229954",
+          "consistent": "#7d3c98"}
 
 
 def load(out, name):
@@ -95,8 +97,10 @@ def main():
                          f"{st['err']:.4f} | {st['sym']:.4f} |")
     lines.append("")
     # The six dev pairs one by one.
-    lines.append("| pair | side, t | defaults | sym | paper's method | sym | geodesic | sym | biharmonic | sym |")
-    lines.append("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    short = {"method": "defaults", "paper": "paper's method", "geodesic": "geodesic", "biharmonic": "biharmonic",
+             "consistent": "consistent"}
+    lines.append("| pair | side, t |" + "".join(f" {short[n]} | sym |" for n, _ in METHODS))
+    lines.append("|---|---|" + "---:|---:|" * len(METHODS))
     by = {name: {r["name"]: r for r in s["results"]} for name, s in summaries.items() if s}
     for p in DEV:
         m = by.get("method", {}).get(p)

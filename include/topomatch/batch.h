@@ -27,6 +27,11 @@
 // mergeBatch() reads every pair's record and writes summary.tsv/.json, listing pairs that are
 // missing; findShard() finds I and N from --shard I/N or the array task's environment.
 //
+// With BatchOptions::consistent the pairs' maps are made over the collection they name instead
+// (collection.h; design §11): a graph of pairs matched as above in out_dir/graph and
+// out_dir/star, then each listed pair composed through the collection's hub, or kept as
+// matched directly where that fits closer; mergeBatch() then adds the cycle errors.
+//
 //   auto pairs = topomatch::readPairs("pairs.tsv");
 //   topomatch::BatchOptions o; o.out_dir = "out"; o.cache_dir = "out/cache"; o.jobs = 2;
 //   topomatch::BatchSummary s = topomatch::runBatch(pairs, o);
@@ -76,6 +81,12 @@ struct PairRecord {
     std::size_t scored_vertices = 0;
     double mean_error = 0, mean_error_sym = 0, D_grd = 0, D_grd_normalized = 0;
     std::vector<double> curve, curve_sym;
+    /// A consistent batch's records only (BatchOptions::consistent): how the map was made.
+    bool consistent = false;
+    std::vector<std::string> through; ///< composed through these shapes, in order (empty: the pair matched directly)
+    /// The map against its reverse pair's (when both are asked): the mean distance on the source,
+    /// unit area, of a vertex from its image's image (−1: the reverse not asked or failed).
+    double cycle_error = -1;
 };
 
 struct BatchOptions {
@@ -87,6 +98,17 @@ struct BatchOptions {
     int jobs = 1;                 ///< pairs at once; each gets method.fields.max_memory / jobs
     bool pictures = false;        ///< NAME/ with the files of writePictures()
     std::size_t eval_vertices = 0; ///< score at most this many vertices per pair (0: all; evaluate.h)
+    /// Maps made consistent over the collection (the shapes the pairs name; collection.h): a
+    /// graph of pairs matched as above (out_dir/graph: each shape with its nearest; out_dir/star:
+    /// each with the hub, the shape whose matches fit best), then each asked pair made directly
+    /// or composed along the graph's most reliable path, whichever the refinement fits closer.
+    /// false: pair by pair.
+    bool consistent = false;
+    int neighbours = 3;           ///< consistent: each shape's graph pairs with its nearest shapes
+    /// consistent: "all" (one process), or on many machines "graph" (the nearest shapes' pairs of
+    /// this shard), then "star" (the hub's), then "maps" (this shard's asked pairs, from every
+    /// graph record), then mergeBatch() (the cycle errors and the summary).
+    std::string consistent_stage = "all";
     std::size_t shard_index = 0;  ///< run only the pairs of part shard_index of shard_count
     std::size_t shard_count = 1;  ///< 1: the whole list
     std::string shard_source;     ///< where the shard came from ("--shard", "SLURM_ARRAY_TASK_ID", ...), for reports
@@ -107,6 +129,7 @@ struct BatchSummary {
     std::size_t shard_index = 0, shard_count = 1;
     std::string shard_source;
     double seconds = 0;                ///< wall time; mergeBatch: the pairs' seconds summed
+    std::string hub;                   ///< a consistent batch's: the mesh every map went through
 };
 
 /// Runs the pairs of options' shard (all of them when shard_count is 1); writes summary.tsv and

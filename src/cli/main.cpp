@@ -70,7 +70,9 @@ struct BatchArgs {
     std::string pairs;
     MatchArgs method; ///< outDir: the batch's directory; cache: its field cache
     int jobs = 1;
-    bool pictures = false, merge = false, list = false, report = false;
+    bool pictures = false, merge = false, list = false, report = false, consistent = false;
+    int neighbours = BatchOptions{}.neighbours;
+    std::string stage = "all"; ///< --stage, with --consistent
     std::size_t evalVertices = 0;
     std::string shard;        ///< --shard I/N
     std::size_t shards = 0;   ///< --shards N (the index from the array task's environment)
@@ -331,8 +333,11 @@ int batchCommand(const BatchArgs& a, const Common& c) {
     const std::string base = o.shard_count > 1 ? "summary.shard-" + std::to_string(o.shard_index) + "-of-" +
                                                      std::to_string(o.shard_count)
                                                : std::string("summary");
-    // --json gets a copy of the summary, unless it names the summary itself.
-    const std::string summary = (fs::path(a.method.outDir) / (base + ".json")).string();
+    // --json gets a copy of the summary, unless it names the summary itself. A consistent batch's
+    // graph stages write theirs in OUT_DIR/graph and OUT_DIR/star.
+    const fs::path summaryDir =
+        a.consistent && (a.stage == "graph" || a.stage == "star") ? fs::path(a.method.outDir) / a.stage : fs::path(a.method.outDir);
+    const std::string summary = (summaryDir / (base + ".json")).string();
     const bool copy = !c.json.empty() && fs::weakly_canonical(fs::absolute(c.json)) != fs::weakly_canonical(fs::absolute(summary));
     if (copy) o.extra_outputs = {c.json};
     o.method = methodOptions(a.method);
@@ -343,6 +348,10 @@ int batchCommand(const BatchArgs& a, const Common& c) {
     if (a.report) // the report's files, checked with the batch's (none may replace an input)
         for (const std::string& f : reportFiles(pairs, o.out_dir)) o.extra_outputs.push_back(f);
     o.eval_vertices = a.evalVertices;
+    o.consistent = a.consistent;
+    o.neighbours = a.neighbours;
+    o.consistent_stage = a.stage;
+    if (a.stage != "all" && !a.consistent) throw InputError("--stage " + a.stage + ": only with --consistent");
     Progress p(c.quiet);
     if (a.merge) {
         const BatchSummary s = mergeBatch(pairs, o);
@@ -424,8 +433,13 @@ int batchCommand(const BatchArgs& a, const Common& c) {
     if (!c.quiet)
         std::printf("%s: %zu pairs (%zu resumed, %zu without comparable levels, %zu failed); fields solved %zu, "
                     "reused %zu; %.1f s\n",
-                    (fs::path(o.out_dir) / (base + ".tsv")).string().c_str(), s.pairs.size(), s.resumed, s.no_levels,
+                    (summaryDir / (base + ".tsv")).string().c_str(), s.pairs.size(), s.resumed, s.no_levels,
                     s.failed, s.fields_computed, s.fields_reused, s.seconds);
+    if (!c.quiet && !s.hub.empty())
+        std::printf("consistent: every map through the hub %s where that fits closer; %zu of %zu pairs composed\n",
+                    s.hub.c_str(),
+                    std::size_t(std::count_if(s.pairs.begin(), s.pairs.end(), [](const PairRecord& r) { return r.side == "composed"; })),
+                    s.pairs.size());
     const std::size_t uncertain =
         std::size_t(std::count_if(s.pairs.begin(), s.pairs.end(), [](const PairRecord& r) { return r.refine_uncertain; }));
     if (!c.quiet && uncertain > 0)
@@ -846,6 +860,18 @@ int main(int argc, char** argv) {
                       "score at most this many vertices of each pair with TRUTH, evenly by index (default: all)");
     batch->add_flag("--report", ba.report,
                     "also write OUT_DIR/index.html, a table of the pairs linking a page per pair (OUT_DIR/view/)");
+    batch->add_flag("--consistent", ba.consistent,
+                    "make the maps agree over the collection the pairs name: match a graph of similar shapes "
+                    "(OUT_DIR/graph), then make each pair directly or through other shapes, whichever fits closer");
+    batch->add_option("--neighbours", ba.neighbours,
+                      "with --consistent: each shape's graph pairs with its nearest shapes (default " +
+                          std::to_string(BatchOptions{}.neighbours) + ")")
+        ->check(CLI::Range(1, 1000));
+    batch->add_option("--stage", ba.stage,
+                      "with --consistent on many machines: 'graph' (this shard's pairs of the nearest shapes), then "
+                      "'star' (its pairs with the hub), then 'maps' (its asked pairs), then --merge; default: all "
+                      "in one process")
+        ->check(CLI::IsMember({"all", "graph", "star", "maps"}));
     addMethodOptions(batch, ba.method);
     addCommon(batch, common);
 

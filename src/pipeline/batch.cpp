@@ -1,5 +1,6 @@
 // The whole method over a list of pairs (see batch.h).
 #include "topomatch/batch.h"
+#include "batch_records.h"
 #include "topomatch/options.h"
 
 #include "topomatch/evaluate.h"
@@ -11,6 +12,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <cstdio>
@@ -26,9 +28,7 @@ namespace fs = std::filesystem;
 
 namespace topomatch {
 
-namespace {
-
-using Json = nlohmann::ordered_json; // the records' (report.h builds on method.h; the pipeline does not include it)
+namespace batch_detail {
 
 std::string resolve(const fs::path& base, const std::string& p) {
     const fs::path q(p);
@@ -51,8 +51,6 @@ std::string resolveTruth(const fs::path& base, const std::string& spec) {
 
 std::string stem(const std::string& p) { return fs::path(p).stem().string(); }
 
-/// Everything a pair's result depends on, as text: a record made under other options or from
-/// other input files is not resumed.
 std::string fingerprint(const BatchPair& p, const MethodOptions& o, std::size_t evalVertices) {
     // Every option, by method.h's canonical text (v1 records left some out). v3: the fields of
     // 2026-12-18 (see fieldOptionsText); v2 records were made from the fields before. v4: the
@@ -64,7 +62,7 @@ std::string fingerprint(const BatchPair& p, const MethodOptions& o, std::size_t 
 
 /// Whether a pair's record has comparable levels to report: matched, and not as the baseline
 /// (--side none matches no level; its genus stays −1).
-bool hasLevels(const PairRecord& r) { return r.status == "ok" && matchedOnLevels(r.side, r.genus); }
+bool hasLevels(const PairRecord& r) { return r.status == "ok" && r.side != "composed" && matchedOnLevels(r.side, r.genus); }
 
 Json toJson(const PairRecord& r) {
     Json j;
@@ -98,6 +96,11 @@ Json toJson(const PairRecord& r) {
         j["D_grd_normalized"] = r.D_grd_normalized;
         j["curve"] = r.curve;
         j["curve_sym"] = r.curve_sym;
+    }
+    if (r.consistent) {
+        j["made"] = r.side == "composed" ? "composed" : "direct";
+        j["through"] = r.through;
+        j["cycle_error"] = r.cycle_error < 0 ? Json(nullptr) : Json(r.cycle_error);
     }
     return j;
 }
@@ -138,13 +141,16 @@ PairRecord fromJson(const Json& j) {
         r.curve = j.at("curve").get<std::vector<double>>();
         r.curve_sym = j.at("curve_sym").get<std::vector<double>>();
     }
+    if (j.contains("made")) {
+        r.consistent = true;
+        r.through = j.at("through").get<std::vector<std::string>>();
+        if (j.at("cycle_error").is_number()) r.cycle_error = j.at("cycle_error");
+    }
     return r;
 }
 
-/// The record of an earlier run, if it is complete and was made from the same inputs and options;
-/// failures only with `failures` (a batch tries them again, a merge reports them).
 bool readRecord(const std::string& path, const std::string& print, const std::string& mapPath, PairRecord& out,
-                bool failures = false) {
+                bool failures) {
     if (!fs::exists(path)) return false;
     try {
         std::ifstream in(path);
@@ -158,11 +164,27 @@ bool readRecord(const std::string& path, const std::string& print, const std::st
     }
 }
 
-/// The summary files of a run: summary.tsv/.json, or a shard's summary.shard-I-of-N.tsv/.json.
 std::pair<std::string, std::string> summaryFiles(const std::string& dir, std::size_t index, std::size_t count) {
     const std::string base =
         count > 1 ? "summary.shard-" + std::to_string(index) + "-of-" + std::to_string(count) : std::string("summary");
     return {(fs::path(dir) / (base + ".tsv")).string(), (fs::path(dir) / (base + ".json")).string()};
+}
+
+void evaluateRecord(PairRecord& rec, const BatchPair& p, const Mesh& source, const Mesh& target,
+                    const std::vector<int>& dense, std::size_t evalVertices, std::size_t radiusSamples) {
+    const GroundTruth gt =
+        parseGroundTruth(p.truth, p.source, p.target, source.vertices.size(), target.vertices.size(), &source, &target);
+    const std::size_t samples = radiusSamples > 0 ? radiusSamples : rec.sparse_pairs;
+    const double radius = farthestPointSamples(target, int(std::max<std::size_t>(samples, 1))).radius;
+    const Evaluation e = evaluateMap(target, dense, gt, radius, evalVertices);
+    rec.evaluated = true;
+    rec.scored_vertices = e.evaluated_vertices;
+    rec.mean_error = e.mean_error;
+    rec.mean_error_sym = e.mean_error_sym;
+    rec.D_grd = e.D_grd;
+    rec.D_grd_normalized = e.D_grd_normalized;
+    rec.curve = e.curve;
+    rec.curve_sym = e.curve_sym;
 }
 
 PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache, const std::string& print) {
@@ -213,20 +235,7 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
                 writePictures(dir, source, target, r.dense, r.source_samples, r.target_samples,
                               levels ? &r.source_surface : nullptr, levels ? &r.target_surface : nullptr);
             }
-            if (!p.truth.empty()) {
-                const GroundTruth gt = parseGroundTruth(p.truth, p.source, p.target, source.vertices.size(),
-                                                        target.vertices.size(), &source, &target);
-                const double radius = farthestPointSamples(target, int(std::max<std::size_t>(rec.sparse_pairs, 1))).radius;
-                const Evaluation e = evaluateMap(target, r.dense, gt, radius, o.eval_vertices);
-                rec.evaluated = true;
-                rec.scored_vertices = e.evaluated_vertices;
-                rec.mean_error = e.mean_error;
-                rec.mean_error_sym = e.mean_error_sym;
-                rec.D_grd = e.D_grd;
-                rec.D_grd_normalized = e.D_grd_normalized;
-                rec.curve = e.curve;
-                rec.curve_sym = e.curve_sym;
-            }
+            if (!p.truth.empty()) evaluateRecord(rec, p, source, target, r.dense, o.eval_vertices);
         }
     } catch (const ShapeError& e) {
         rec.status = "error";
@@ -246,7 +255,9 @@ std::string summaryTsv(const BatchSummary& s) {
     std::ostringstream out;
     out << "name\tsource\ttarget\tstatus\tside\tt_source\tt_target\tgenus\tsamples\tsparse_pairs\tD_iso\t"
            "fields_solved\tfields_reused\tresumed\tseconds\tmean_error\tmean_error_sym\tD_grd\tD_grd_normalized\t"
-           "refine_start\trefine_margin\trefine_uncertain\n";
+           "refine_start\trefine_margin\trefine_uncertain";
+    const bool consistent = std::any_of(s.pairs.begin(), s.pairs.end(), [](const PairRecord& r) { return r.consistent; });
+    out << (consistent ? "\tmade\tcycle_error\n" : "\n");
     char buf[64];
     const auto num = [&](double x) {
         std::snprintf(buf, sizeof buf, "%.6g", x);
@@ -269,7 +280,13 @@ std::string summaryTsv(const BatchSummary& s) {
         else
             out << "-\t-\t-\t-\t";
         out << (r.refine_start.empty() ? "-" : r.refine_start) << '\t' << (r.refine_margin < 0 ? "-" : num(r.refine_margin))
-            << '\t' << (r.refine_start.empty() || !r.refine_judged ? "-" : r.refine_uncertain ? "1" : "0") << '\n';
+            << '\t' << (r.refine_start.empty() || !r.refine_judged ? "-" : r.refine_uncertain ? "1" : "0");
+        if (consistent) {
+            std::string made = r.status != "ok" ? "-" : r.side != "composed" ? "direct" : r.through.empty() ? "reverse" : "through";
+            for (std::size_t i = 0; i < r.through.size(); ++i) made += (i ? "," : " ") + r.through[i];
+            out << '\t' << made << '\t' << (r.cycle_error < 0 ? "-" : num(r.cycle_error));
+        }
+        out << '\n';
     }
     return out.str();
 }
@@ -303,6 +320,19 @@ Json summaryJson(const BatchSummary& s) {
                            {"mean_error_sym", sym / double(evaluated)},
                            {"mean_D_grd_normalized", dgrd / double(evaluated)},
                            {"pairs_D_grd_normalized_within_1", within}};
+    std::size_t consistent = 0, composed = 0, cycles = 0;
+    double cycle = 0;
+    for (const auto& r : s.pairs)
+        if (r.consistent) {
+            ++consistent;
+            composed += r.status == "ok" && r.side == "composed";
+            if (r.cycle_error >= 0) ++cycles, cycle += r.cycle_error;
+        }
+    if (consistent > 0)
+        j["consistency"] = {{"hub", s.hub.empty() ? Json(nullptr) : Json(s.hub)},
+                            {"composed", composed},
+                            {"pairs_with_reverse", cycles},
+                            {"mean_cycle_error", cycles > 0 ? Json(cycle / double(cycles)) : Json(nullptr)}};
     Json list = Json::array();
     for (const auto& r : s.pairs) {
         Json e = toJson(r);
@@ -313,7 +343,9 @@ Json summaryJson(const BatchSummary& s) {
     return j;
 }
 
-} // namespace
+} // namespace batch_detail
+
+using namespace batch_detail;
 
 std::vector<BatchPair> readPairs(const std::string& path) {
     requireInputFile(path, "pairs file");
@@ -350,10 +382,8 @@ std::vector<BatchPair> readPairs(const std::string& path) {
     return pairs;
 }
 
-namespace {
-/// Every file a batch may write, and every file it reads: checked against each other before
-/// any pair runs, so that no output replaces an input (a pair named after the pairs file, a
-/// picture folder holding a mesh, …).
+namespace batch_detail {
+// (A pair named after the pairs file, a picture folder holding a mesh, …)
 void checkBatchFiles(const std::vector<BatchPair>& pairs, const BatchOptions& o) {
     const fs::path dir(o.out_dir);
     std::vector<std::string> outputs = o.extra_outputs, inputs;
@@ -373,9 +403,7 @@ void checkBatchFiles(const std::vector<BatchPair>& pairs, const BatchOptions& o)
     }
     checkOutputs(outputs, inputs);
 }
-} // namespace
 
-namespace {
 void tally(BatchSummary& s) {
     for (const auto& r : s.pairs) {
         s.resumed += r.resumed;
@@ -390,6 +418,9 @@ void writeSummary(const BatchSummary& s, const std::string& dir) {
     writeTextFile(tsv, summaryTsv(s));
     writeTextFile(json, summaryJson(s).dump(2) + "\n");
 }
+} // namespace batch_detail
+
+namespace {
 
 /// A shape's fields against one pair's match, in a shard's expected load.
 constexpr double kShapeCost = 0.25;
@@ -538,6 +569,7 @@ Shard findShard(const std::string& spec, std::size_t count, const std::function<
 
 BatchSummary mergeBatch(const std::vector<BatchPair>& pairs, const BatchOptions& options) {
     if (!fs::is_directory(options.out_dir)) throw InputError(options.out_dir + ": no such folder (nothing to merge)");
+    if (options.consistent) return mergeConsistentBatch(pairs, options);
     BatchOptions o = options;
     o.shard_index = 0, o.shard_count = 1;
     checkBatchFiles(pairs, o);
@@ -569,6 +601,7 @@ BatchSummary runBatch(const std::vector<BatchPair>& all, const BatchOptions& opt
     if (fs::exists(options.out_dir) && !fs::is_directory(options.out_dir))
         throw InputError(options.out_dir + ": is a file, not a folder");
     checkShard(options);
+    if (options.consistent) return runConsistentBatch(all, options);
     std::vector<BatchPair> pairs;
     if (options.shard_count > 1) {
         const std::vector<std::size_t> part = shardPairs(all, options.shard_count);

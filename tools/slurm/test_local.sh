@@ -219,4 +219,32 @@ set -e
 for f in "$out"/cache/*.vdb; do
   "$tm" levels "$f" --step 0.5 -q --out-dir "$work/check" > /dev/null || fail "$f: not a readable field"
 done
-say "passed in $((SECONDS - start)) s: 3-task array with a task killed and resubmitted, merged = one process"
+
+# A consistent batch (--consistent) over shards: the collection's graph as one array, its pairs
+# with the hub as another, the asked pairs as a third, the merge (with the cycle errors) = the
+# same run in one process.
+d=$root/data
+cpairs=$work/collection.tsv
+for a in figure_free figure_glued figure_arms_fused; do
+  for b in figure_free figure_glued figure_arms_fused; do
+    [ "$a" = "$b" ] || echo "$d/$a.off $d/$b.off"
+  done
+done > "$cpairs"
+copts=(--consistent --neighbours 1 --voxels 100000 --outer-voxels 200000 --samples 80)
+submitted=$(bash "$here/submit.sh" "$cpairs" "$work/cons" -n 2 -c 1 -C -- --neighbours 1 --voxels 100000 \
+  --outer-voxels 200000 --samples 80)
+line=${submitted%%$'\n'*}
+say "$line"
+array=$(echo "$line" | sed -n 's/.*array job \([0-9]*\).*/\1/p')
+merge=$(echo "$line" | sed -n 's/.*merge job \([0-9]*\).*/\1/p')
+graph=$(echo "$submitted" | sed -n 's/.*graph: array jobs \([0-9]*\), then \([0-9]*\).*/\1,\2/p')
+[ -n "$array" ] && [ -n "$merge" ] && [ -n "$graph" ] || fail "submit.sh -C did not report the four job ids"
+wait_jobs "$graph,$array,$merge"
+[ "$(job_state "$merge")" = COMPLETED ] || fail "the consistent batch's merge ended $(job_state "$merge")"
+"$tm" batch "$cpairs" --out-dir "$work/cons-one" -q "${copts[@]}" || fail "the one-process consistent batch failed"
+/usr/bin/python3 "$root/tools/check_shards.py" "$work/cons" "$work/cons-one" ||
+  fail "the consistent batch in shards and in one process differ"
+grep -q "through figure_" "$work/cons/summary.tsv" || fail "no pair of the consistent batch was composed"
+say "consistent batch: graph arrays $graph, pairs array $array, merge $merge = one process"
+
+say "passed in $((SECONDS - start)) s: 3-task array with a task killed and resubmitted, merged = one process; a consistent batch in three arrays = one process"
