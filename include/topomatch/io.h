@@ -109,6 +109,8 @@ std::string meshDigest(const Mesh& mesh);
 
 /// Writes text atomically.
 void writeTextFile(const std::string& path, const std::string& text);
+/// A whole file as it is (bytes); InputError "PATH: cannot be read" when it cannot be opened.
+std::string readTextFile(const std::string& path);
 
 /// Writes a vertex map (design §8): `#` lines from `comments` (one per line, '#' added),
 /// then "source target" per entry, 0-based; entries with target −1 are left out.

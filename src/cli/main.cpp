@@ -126,13 +126,6 @@ void addPictureFiles(std::vector<std::string>& outputs, const std::string& dir) 
     outputs.insert(outputs.end(), files.begin(), files.end());
 }
 
-std::string readTextFile(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream text;
-    text << in.rdbuf();
-    return text.str();
-}
-
 /// FIELD.levels.json beside FIELD.vdb: what the grids hold and the density threshold of every
 /// level, for tools that show no grid metadata (Blender).
 std::string fieldLevelsPath(const std::string& vdb) {

@@ -1013,6 +1013,14 @@ bool produceOnce(const std::string& lock, const std::function<bool()>& have, con
     }
 }
 
+std::string readTextFile(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(path + ": cannot be read");
+    std::ostringstream text;
+    text << in.rdbuf();
+    return text.str();
+}
+
 void writeTextFile(const std::string& path, const std::string& text) {
     writeAtomically(path, [&](const std::string& tmp) {
         std::ofstream out(tmp, std::ios::binary);

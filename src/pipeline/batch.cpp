@@ -170,6 +170,12 @@ std::pair<std::string, std::string> summaryFiles(const std::string& dir, std::si
     return {(fs::path(dir) / (base + ".tsv")).string(), (fs::path(dir) / (base + ".json")).string()};
 }
 
+void writeRecord(const PairRecord& rec, const std::string& print, const std::string& dir) {
+    Json j = toJson(rec);
+    j["fingerprint"] = print;
+    writeTextFile((fs::path(dir) / (rec.name + ".json")).string(), j.dump(2) + "\n");
+}
+
 void evaluateRecord(PairRecord& rec, const BatchPair& p, const Mesh& source, const Mesh& target,
                     const std::vector<int>& dense, std::size_t evalVertices, std::size_t radiusSamples) {
     const GroundTruth gt =
@@ -245,9 +251,7 @@ PairRecord runPair(const BatchPair& p, const BatchOptions& o, SweepCache& cache,
         rec.message = e.what();
     }
     rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    Json j = toJson(rec);
-    j["fingerprint"] = print;
-    writeTextFile((fs::path(o.out_dir) / (p.name + ".json")).string(), j.dump(2) + "\n");
+    writeRecord(rec, print, o.out_dir);
     return rec;
 }
 
@@ -620,37 +624,29 @@ BatchSummary runBatch(const std::vector<BatchPair>& all, const BatchOptions& opt
     s.pairs.resize(pairs.size());
     std::mutex done;
     std::size_t finished = 0;
-    tbb::task_arena arena(std::max(1, options.jobs));
-    arena.execute([&] {
-        tbb::parallel_for(
-            tbb::blocked_range<std::size_t>(0, pairs.size(), 1),
-            [&](const tbb::blocked_range<std::size_t>& range) {
-                for (std::size_t i = range.begin(); i != range.end(); ++i) {
-                    const BatchPair& p = pairs[i];
-                    std::string print;
-                    PairRecord rec;
-                    try {
-                        print = fingerprint(p, options.method, options.eval_vertices);
-                    } catch (const std::exception& e) {
-                        rec.name = p.name, rec.source = p.source, rec.target = p.target;
-                        rec.status = "error", rec.message = e.what();
-                    }
-                    const std::string record = (fs::path(options.out_dir) / (p.name + ".json")).string();
-                    const std::string mapPath = (fs::path(options.out_dir) / (p.name + ".txt")).string();
-                    if (!print.empty()) {
-                        if (readRecord(record, print, mapPath, rec))
-                            rec.resumed = true;
-                        else
-                            rec = runPair(p, options, cache, print);
-                    }
-                    s.pairs[i] = rec;
-                    if (options.on_stage) options.on_stage(p.name, "");
-                    std::lock_guard<std::mutex> lock(done);
-                    ++finished;
-                    if (options.on_pair) options.on_pair(rec, finished, pairs.size());
-                }
-            },
-            tbb::simple_partitioner());
+    inArena(options.jobs, pairs.size(), [&](std::size_t i) {
+        const BatchPair& p = pairs[i];
+        std::string print;
+        PairRecord rec;
+        try {
+            print = fingerprint(p, options.method, options.eval_vertices);
+        } catch (const std::exception& e) {
+            rec.name = p.name, rec.source = p.source, rec.target = p.target;
+            rec.status = "error", rec.message = e.what();
+        }
+        const std::string record = (fs::path(options.out_dir) / (p.name + ".json")).string();
+        const std::string mapPath = (fs::path(options.out_dir) / (p.name + ".txt")).string();
+        if (!print.empty()) {
+            if (readRecord(record, print, mapPath, rec))
+                rec.resumed = true;
+            else
+                rec = runPair(p, options, cache, print);
+        }
+        s.pairs[i] = rec;
+        if (options.on_stage) options.on_stage(p.name, "");
+        std::lock_guard<std::mutex> lock(done);
+        ++finished;
+        if (options.on_pair) options.on_pair(rec, finished, pairs.size());
     });
     tally(s);
     s.fields_computed = cache.computed();

@@ -5,6 +5,10 @@
 #include "topomatch/batch.h"
 
 #include <nlohmann/json.hpp>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
 
 #include <string>
 #include <utility>
@@ -25,6 +29,19 @@ bool readRecord(const std::string& path, const std::string& print, const std::st
                 bool failures = false);
 /// The summary files of a run: summary.tsv/.json, or a shard's summary.shard-I-of-N.tsv/.json.
 std::pair<std::string, std::string> summaryFiles(const std::string& dir, std::size_t index, std::size_t count);
+/// NAME.json in `dir`, the record with its fingerprint (written last: the pair is done).
+void writeRecord(const PairRecord& rec, const std::string& print, const std::string& dir);
+/// Runs `work(i)` for i in [0, n), `jobs` at once in one TBB arena, one index per task.
+template <class F> void inArena(int jobs, std::size_t n, const F& work) {
+    tbb::task_arena arena(std::max(1, jobs));
+    arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                              for (std::size_t i = r.begin(); i != r.end(); ++i) work(i);
+                          },
+                          tbb::simple_partitioner());
+    });
+}
 /// Scores a pair's dense map against its truth (p.truth) into the record; D_grd over the
 /// sampling radius of `radiusSamples` samples on the target (0: the record's sparse pairs).
 void evaluateRecord(PairRecord& rec, const BatchPair& p, const Mesh& source, const Mesh& target,

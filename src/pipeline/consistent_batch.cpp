@@ -11,8 +11,6 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <map>
 #include <mutex>
 #include <set>
@@ -52,18 +50,6 @@ Collection collectionOf(const std::vector<BatchPair>& pairs, const std::string& 
         c.names.push_back(name);
     }
     return c;
-}
-
-/// Runs `work(i)` for i in [0, n) with `jobs` at once.
-template <class F> void inArena(int jobs, std::size_t n, const F& work) {
-    tbb::task_arena arena(std::max(1, jobs));
-    arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1),
-                          [&](const tbb::blocked_range<std::size_t>& r) {
-                              for (std::size_t i = r.begin(); i != r.end(); ++i) work(i);
-                          },
-                          tbb::simple_partitioner());
-    });
 }
 
 /// The graph's matched edges: each one's map, fit and record.
@@ -191,17 +177,6 @@ std::string collectionPrint(const Collection& c, const BatchOptions& o) {
     return print;
 }
 
-std::string readWholeFile(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError(path + ": cannot read");
-    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
-
-void writeRecord(const PairRecord& rec, const std::string& print, const std::string& dir) {
-    Json j = toJson(rec);
-    j["fingerprint"] = print;
-    writeTextFile((fs::path(dir) / (rec.name + ".json")).string(), j.dump(2) + "\n");
-}
 
 } // namespace
 
@@ -350,8 +325,8 @@ PairRecord makePair(const Prepared& prep, const GraphMaps& maps, const HubLegs& 
         rec = maps.record.at(e);
         dense = maps.map.at(e);
         // The direct match's files as the method wrote them, headers included.
-        writeTextFile(mapPath, readWholeFile(maps.file.at(e)));
-        writeTextFile(sparseMapPath(mapPath), readWholeFile(sparseMapPath(maps.file.at(e))));
+        writeTextFile(mapPath, readTextFile(maps.file.at(e)));
+        writeTextFile(sparseMapPath(mapPath), readTextFile(sparseMapPath(maps.file.at(e))));
     } else if (useComposed) {
         rec.status = "ok";
         rec.side = "composed";

@@ -84,14 +84,6 @@ std::string urlPath(const std::string& path) {
     return out;
 }
 
-std::string readWhole(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError(path + ": cannot be read");
-    std::ostringstream text;
-    text << in.rdbuf();
-    return text.str();
-}
-
 /// A mesh as shown: itself, or decimated for display.
 struct Shown {
     Mesh mesh;
@@ -206,7 +198,7 @@ std::string viewerPage(const Mesh& source, const Mesh& target, const ViewerMaps&
     for (const auto& [a, b] : maps.anchors)
         if (a < 0 || b < 0 || std::size_t(a) >= source.vertices.size() || std::size_t(b) >= target.vertices.size())
             throw InputError("a sparse match " + std::to_string(a) + " " + std::to_string(b) + " lies outside the meshes");
-    const std::string three = readWhole(options.three_js.empty() ? findThreeJs() : options.three_js);
+    const std::string three = readTextFile(options.three_js.empty() ? findThreeJs() : options.three_js);
 
     const Shown s = shown(source, options.display_vertices), t = shown(target, options.display_vertices);
     const std::vector<Color> targetColors = positionColors(target);
